@@ -427,8 +427,9 @@ class Performer:
             self.servo_looks += 1
             expected = {s: c.expected_head for s, c in step.commands.items()}
             others = {s: c.expected_head for s, c in step.commands.items()}
+            joints = {s: self.robot.joint_positions(arm_joint_names(s)) for s in step.commands}
             sightings = self._look_for_heads(image, expected, others, step.search_radius)
-            step = servo.update(step, image.T_torso_camera, sightings)
+            step = servo.update(step, image.T_torso_camera, sightings, joints)
         result = step
         self._head_straight()
         self.servo_result = result

@@ -162,7 +162,8 @@ def hand_rotation(forearm: np.ndarray, stick: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Observation:
-    """One look at one head: the command the arm held, the camera pose and the features seen."""
+    """One look at one head: the angles the arm held (as its encoders read them), the camera pose and the
+    features seen."""
 
     q: np.ndarray
     T_torso_camera: np.ndarray
@@ -637,18 +638,23 @@ class VisualServo:
             return self.result()
         return self._step("servo", commands, self.config.search_radius)
 
-    def update(self, step: ServoStep, T_torso_camera: np.ndarray, sightings: Mapping[Side, HeadSighting]
-               ) -> ServoStep | ServoResult:
-        """Take in what one look saw; the next step, or the result when every arm is done."""
+    def update(self, step: ServoStep, T_torso_camera: np.ndarray, sightings: Mapping[Side, HeadSighting],
+               joints: Mapping[Side, np.ndarray] | None = None) -> ServoStep | ServoResult:
+        """Take in what one look saw; the next step, or the result when every arm is done.
+
+        `joints`: each arm's angles as its encoders read them at the look. A joint can stop short of its
+        command (at a stop the estimate does not know of yet: a calibration offset moves it), and what the
+        look saw belongs to the angles the arm really holds; without them the commands are taken as held."""
         cfg = self.config
         for side, command in step.commands.items():
             sighting = sightings.get(side)
             servoing = step.phase == "servo"
             if servoing:
                 self.iterations[side] += 1
+            held = np.asarray(joints[side], float).copy() if joints and side in joints else command.q.copy()
             obs = None
             if sighting is not None and sighting.found and sighting.features is not None:
-                obs = Observation(command.q.copy(), T_torso_camera.copy(), sighting.features.copy(), command.bar,
+                obs = Observation(held, T_torso_camera.copy(), sighting.features.copy(), command.bar,
                                   step.phase, sighting.noise_scale)
                 if not self._plausible(self.estimates[side], obs):
                     self.rejects[side] += 1
@@ -677,7 +683,9 @@ class VisualServo:
                         self.status[side] = ArmStatus.NOT_CONVERGED
                         self.messages[side] = (f"I could not see my {side.value} beater over the red bar, so I "
                                                "check my aim on the other bars")
-                    elif self.misses[side] >= cfg.max_misses:
+                    elif not self.estimates[side].observations and self.misses[side] >= cfg.max_misses:
+                        # (An arm seen before is given up on only after misses in a row: a head seen in
+                        # every other frame, just at the edge of what the detector accepts, is still seen.)
                         self.status[side] = ArmStatus.NOT_SEEN
                         self.messages[side] = not_seen_message(side)
                 if servoing and self.status[side] is None and self.iterations[side] >= cfg.max_iterations:
@@ -686,7 +694,7 @@ class VisualServo:
             self.rejects[side] = 0
             self.lost[side] = 0
             if servoing and sighting is not None and sighting.position_torso is not None:
-                self._measured[side] = (command.q.copy(), sighting.position_torso.copy())
+                self._measured[side] = (held, sighting.position_torso.copy())
             estimate = replace(self.estimates[side], observations=(*self.estimates[side].observations, obs))
             self.estimates[side] = fit(estimate, self.calibration, cfg)
             if servoing and len(self.estimates[side].observations) > 1:
