@@ -40,6 +40,7 @@ from nao_guide.core import nao_model as nm
 from nao_guide.core.frames import planar_yaw
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import DEFAULT_STRIKE, BarTarget, ReachTable, load_reach_table, merge_strikes
+from nao_guide.core.kinematics.bar_move import DEFAULT_MOVE, BarMove, BarSurface, Head, MoveConfig, plan_bar_move
 from nao_guide.core.listening import DEFAULT_LISTENING, Heard, ListeningConfig, NoteCheck, check_note
 from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion
@@ -53,7 +54,6 @@ from nao_guide.core.servo import (
     VisualServo,
     corrected_targets,
     playable_bars,
-    raised,
     slipped,
 )
 from nao_guide.core.song_model import Song
@@ -95,10 +95,9 @@ class PlayConfig:
     servo_move_speed: float = 0.3
     """Share of the joints' top speed for servo moves (slow: the head must not swing onto the bars)."""
     move_speed: float = 0.6
-    """Share of the joints' top speed for moves between bars while playing."""
-    move_lift: float = 0.008
-    """Moves between bars pass this much higher half-way (ShoulderPitch): a straight joint-space move sags
-    by up to 5 mm over the bars in between."""
+    """Share of the joints' top speed for moves into place before playing."""
+    moves: MoveConfig = DEFAULT_MOVE
+    """Moves between bars while playing: lifted and timed so the lagging arm clears the bars in between."""
     start_gap: float = 0.4
     """From the arms reaching their first bars to the first strike."""
     poll: float = 0.02
@@ -222,9 +221,15 @@ class _Timing:
     will have it (the head waits `lower_by` below the hover point, so it meets the bar a little early)."""
 
     def __init__(self, targets: Sequence[BarTarget], contact: Mapping[tuple[Side, int], float],
-                 speed_fraction: float) -> None:
-        self._base = TargetTiming(tuple(targets), speed_fraction=speed_fraction)
+                 heads: Mapping[Side, Head], across: np.ndarray, widths: Sequence[float],
+                 config: MoveConfig) -> None:
+        self._base = TargetTiming(tuple(targets), speed_fraction=config.speed_fraction)
+        self._targets = tuple(targets)
         self._contact = contact
+        self._heads = heads
+        self._bars = [BarSurface(t.surface, t.normal, across, 0.5 * w) for t, w in zip(targets, widths, strict=True)]
+        self._config = config
+        self._moves: dict[tuple[Side, int, int], BarMove] = {}
         self.settle = self._base.settle
 
     def contact_delay(self, side: Side, bar: int) -> float:
@@ -233,8 +238,19 @@ class _Timing:
     def strike_duration(self, side: Side, bar: int) -> float:
         return self._base.strike_duration(side, bar)
 
+    def move(self, side: Side, start: int, goal: int) -> BarMove:
+        """The move between two bars' hover postures, shaped to clear the bars in between (bar_move)."""
+        key = (side, start, goal)
+        if key not in self._moves:
+            over = self._bars[min(start, goal):max(start, goal) + 1]
+            self._moves[key] = plan_bar_move(side, self._heads[side], self._targets[start].q(side),
+                                             self._targets[goal].q(side), over, self._targets[goal].normal,
+                                             self._config)
+        return self._moves[key]
+
     def move_time(self, side: Side, start: int, goal: int) -> float:
-        return self._base.move_time(side, start, goal)
+        """Until the lagging arm is near enough over the goal bar to strike (0 for the same bar)."""
+        return 0.0 if start == goal else self.move(side, start, goal).arrival
 
 
 def expected_contact(target: BarTarget, side: Side, estimate: ArmEstimate) -> float:
@@ -483,7 +499,10 @@ class Performer:
             for side in target.sides:
                 estimate = (self.estimates.get(side) if self.servo_enabled else None) or ArmEstimate(side)
                 contact[(side, target.index)] = expected_contact(target, side, estimate)
-        return _Timing(targets, contact, self.config.move_speed)
+        assert self.T_torso_instrument is not None
+        heads = {s: ((self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s)).head for s in SIDES}
+        return _Timing(targets, contact, heads, self.T_torso_instrument[:3, 0].copy(),
+                       [b.width for b in self.instrument.bars], self.config.moves)
 
     # --- playing ---------------------------------------------------------------------------------------
     def prepare(self) -> bool:
@@ -566,13 +585,9 @@ class Performer:
                 index = start + _position(shifted, step.strike)
                 target = targets[step.strike.bar]
                 if step.previous_bar is not None and step.previous_bar != step.strike.bar:
-                    q = target.q(side)
-                    duration = max(step.move_time, 0.05)
-                    # Over the bars in between with the head lifted a little (a joint-space move sags).
-                    estimate = self.estimates.get(side) or ArmEstimate(side)
-                    middle = raised(estimate, 0.5 * (targets[step.previous_bar].q(side) + q), self.config.move_lift)
+                    move = timing.move(side, step.previous_bar, step.strike.bar)
                     actions.append(_Action(t0 + step.free_at, "move", (side,), (), arm_joint_names(side),
-                                           np.array([0.5 * duration, duration]), np.vstack([middle, q])))
+                                           move.times, move.angles))
                 strike = target.strike(side)
                 actions.append(_Action(t0 + step.strike_at, "strike", (side,), (index,), strike.joint_names,
                                        strike.times, strike.angles))

@@ -51,6 +51,7 @@ from nao_guide.core.kinematics import (
     plan_strike,
     solve_ik,
 )
+from nao_guide.core.kinematics.bar_move import lift_by_shoulder
 from nao_guide.core.kinematics.ik import IkSolution
 from nao_guide.core.kinematics.strike import Strike
 from nao_guide.core.nao_model import NECK_POSITION, SIDES, Side
@@ -303,24 +304,11 @@ NEAR_ENOUGH = 0.003
 strike forgives a few millimetres, and the estimate itself is good to a few)."""
 
 
-SHOULDER_PITCH = 0
-"""Index of ShoulderPitch in an arm's joint vector: the thesis' joint for height."""
-
-
 def raised(estimate: ArmEstimate, q: np.ndarray, height: float) -> np.ndarray:
     """The command `q` with ShoulderPitch turned so that the head is `height` metres higher: the whole arm
     turns rigidly about the shoulder, so what is seen there tells how the head sits at `q`, whatever the
     offsets are (unlike another IK posture)."""
-    out = np.asarray(q, float).copy()
-    z0 = estimate.head(out)[2]
-    for _ in range(4):
-        eps = 1e-4
-        z = estimate.head(out)[2]
-        dz = (estimate.head(out + np.eye(len(out))[SHOULDER_PITCH] * eps)[2] - z) / eps
-        if abs(dz) < 1e-6:
-            break
-        out[SHOULDER_PITCH] += (z0 + height - z) / dz
-    return out
+    return lift_by_shoulder(estimate.head, q, height)
 
 
 def step_toward(estimate: ArmEstimate, q: np.ndarray, target: np.ndarray, iterations: int = 4) -> np.ndarray:

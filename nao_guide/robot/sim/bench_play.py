@@ -7,7 +7,8 @@ the instrument, servos both beaters, and plays the twelve bars up and down and a
 120 beats a minute, with its ear on. The same world is played again without servoing, and once more
 without servoing with the beaters held right (the thesis' condition: only the robot's own calibration is off).
 
-A note is right when its beater touched its bar, once, and nothing else (`scoring`). Beater-head detection
+A note is right when its beater touched its bar, once, and nothing else (`scoring`); a touch that belongs to
+no note (a beater brushing the bars on its way to the next) is counted as a stray. Beater-head detection
 is measured on its own too: frames with the heads placed at random near their hover points, found heads
 against the truth, and frames with a beater taken away (it must be reported "not seen").
 """
@@ -36,7 +37,7 @@ from nao_guide.robot.sim.keyframe_capture import simulated_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import LIGHT_PRESETS, Grip, Scenario, default_scenario, with_overrides
 from nao_guide.robot.sim.scoring import Score as _Score
-from nao_guide.robot.sim.scoring import score_report
+from nao_guide.robot.sim.scoring import score_report, stray_contacts
 from nao_guide.robot.sim.world import Simulation
 
 PROFILES = ("v5", "v6", "random")
@@ -52,6 +53,8 @@ GRIP_BINS_MM = (5.0, 10.0, 15.0, 20.0, 25.0)
 class Score(_Score):
     onsets_at_tempo: list[float] = field(default_factory=list)
     """Onset errors (s) of the notes played at TEMPO (a song too fast for the arms is played slower)."""
+    strays: int = 0
+    """Contacts that belong to no note (`scoring.stray_contacts`)."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,7 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, table: Any, kse
                 report = PerformanceReport(song.title, TEMPO, planned=0, messages=[str(exc)])
             reports.append(report)
             notes = score_report(report, sim.hits.events).notes
+            score.strays += len(stray_contacts(report, sim.hits.events))
             score.notes.extend(notes)
             if report.tempo == TEMPO:
                 score.onsets_at_tempo.extend(n.onset_error for n in notes if not math.isnan(n.onset_error))
@@ -157,7 +161,8 @@ def _summary(score: Score, reports: list[PerformanceReport], performer: Performe
         "onset_errors_ms": [round(float(e) * 1000, 2) for e in score.onsets_at_tempo],
         "tempi": [r.tempo for r in reports],
         "servo_iterations": iterations, "servo_looks": performer.servo_looks,
-        "heard": heard, "pauses": sum(r.pauses for r in reports), "reservos": sum(r.reservos for r in reports),
+        "strays": score.strays, "heard": heard, "pauses": sum(r.pauses for r in reports),
+        "reservos": sum(r.reservos for r in reports),
         "messages": [m for r in reports for m in r.messages],
     }
 
@@ -335,6 +340,11 @@ def summarize(trials: list[Trial], detection: dict[str, Any] | None, conditions:
                         if any(t.lighting == p for t in trials)},
         "by_grip_offset_mm": by_grip,
         "max_grip_offset_mm": max_ok,
+        "played_slower": sorted({(t.song, tempo) for t in trials for tempo in t.servo["tempi"][1:] if tempo < TEMPO}),
+        "stray_contacts": {"count": sum(t.servo["strays"] for t in trials),
+                           "per_note": round(sum(t.servo["strays"] for t in trials)
+                                             / max(sum(t.servo["notes"] for t in trials), 1), 4),
+                           "without_servo": sum(t.without_servo["strays"] for t in trials)},
         "heard": {"right": heard_ok, "wrong": sum(t.servo["heard"]["wrong"] for t in trials),
                   "missed": sum(t.servo["heard"]["missed"] for t in trials)},
         "reservos": sum(t.servo["reservos"] for t in trials),

@@ -6,7 +6,8 @@ touched its bar near the onset and nothing else (the head hit the right bar and 
 grazes the same bar again a few milliseconds later is still that one note); **wrong** when the beater
 touched another bar, two bars at once, the frame or the table, or stayed on the bar long enough to damp
 it (`hits.MUTING_CONTACT`);
-**missed** when nothing was touched.
+**missed** when nothing was touched. A contact that belongs to no note (a beater touching the bars on
+its way from one to the next) is a **stray** (`stray_contacts`).
 """
 
 from __future__ import annotations
@@ -74,6 +75,19 @@ def score_notes(notes: Sequence[tuple[int, float, str, int]], events: Sequence[H
     return score
 
 
+def stray_contacts(report: object, events: Sequence[HitEvent], window: float = WINDOW,
+                   before: float = 1.0, after: float = 0.3) -> list[HitEvent]:
+    """Contacts during a performance that belong to no note: a beater that touched a bar (or anything)
+    on its way between bars, heard as a stray note. From `before` seconds ahead of the first onset (the
+    arms moving into place) to `after` past the last."""
+    notes = [n for n in getattr(report, "notes", []) if not math.isnan(n.started)]
+    if not notes:
+        return []
+    start, end = notes[0].onset - before, notes[-1].onset + after
+    return [e for e in events if start <= e.time <= end and e.kind != "resting"
+            and not any(n.planned.side is e.side and abs(e.time - n.onset) <= window for n in notes)]
+
+
 def score_report(report: object, events: Sequence[HitEvent], window: float = WINDOW) -> Score:
     """Score the played notes of a `performer.PerformanceReport` (notes never started are left out)."""
     notes = [(n.index, n.onset, n.planned.side.value, n.planned.bar)
@@ -81,4 +95,4 @@ def score_report(report: object, events: Sequence[HitEvent], window: float = WIN
     return score_notes(notes, events, window)
 
 
-__all__ = ["WINDOW", "NoteScore", "Score", "score_notes", "score_report"]
+__all__ = ["WINDOW", "NoteScore", "Score", "score_notes", "score_report", "stray_contacts"]

@@ -1,0 +1,186 @@
+"""Moves between two bars' hover postures that clear the bars in between, and when the arm really arrives.
+
+A fast joint-space move does not follow its command: each joint lags it by 20-30 ms (`ARM_SERVOS`), and
+a lagging arm sags. Measured in the simulation, a move over two to five bars at 0.6 of the joints' top
+speed with the head lifted 8 mm half-way dragged the head across the bars in between in 15 of 40 moves
+(a stray note each), and after an inward move the head was still up to 10 mm high when the next strike
+began. So each move is planned through the servo models: the head's path as the joints will follow it is
+predicted (to within 1-4 mm of the simulated arm's), the lift is raised (and the move slowed) until that
+path clears the bars it passes over, and the next strike waits until the head has come down near enough.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from nao_guide.core import nao_model as nm
+from nao_guide.core.kinematics.servo_model import ServoModel
+from nao_guide.core.trajectory import Trajectory
+
+Head = Callable[[np.ndarray], np.ndarray]
+"""Where the beater head is (torso frame) for an arm's five commanded angles."""
+
+ARM_SERVOS: dict[str, ServoModel] = {
+    "ShoulderPitch": ServoModel(frequency=95.0, damping=1.45),
+    "ShoulderRoll": ServoModel(frequency=60.0, damping=0.87),
+    "ElbowYaw": ServoModel(frequency=65.0, damping=0.72),
+    "ElbowRoll": ServoModel(frequency=100.0, damping=1.4),
+    "WristYaw": ServoModel(frequency=320.0, damping=1.3),
+}
+"""How each arm joint follows its command: identified with `identify_servo` from moves between bars in the
+simulation (the median of six moves per joint; the arm's joints are coupled, so a joint's figures vary by
+about a third from move to move). A real NAO's are to be identified the same way."""
+
+SHOULDER_PITCH = 0
+"""Index of ShoulderPitch in an arm's joint vector: the thesis' joint for height."""
+
+
+@dataclass(frozen=True)
+class BarSurface:
+    """One bar's top as a move must clear it (torso frame)."""
+
+    centre: np.ndarray
+    normal: np.ndarray
+    across: np.ndarray
+    """Unit vector along the row of bars (across this bar)."""
+    half_width: float
+
+
+@dataclass(frozen=True)
+class MoveConfig:
+    """How moves between bars are shaped. Metres and seconds."""
+
+    speed_fraction: float = 0.6
+    """Share of the joints' top speed the command moves at (before any slowing down)."""
+    lift: float = 0.0
+    """The least lift half-way (ShoulderPitch): a joint-space move between neighbours sags by up to 5 mm,
+    which the 7 mm a hovering head leaves mostly allows..."""
+    lift_step: float = 0.004
+    max_lift: float = 0.032
+    durations: tuple[float, ...] = (0.75, 1.0, 1.3, 1.7, 2.2)
+    """Durations tried, shortest first, as shares of the move at `speed_fraction` (each with the lifts from
+    `lift` up to `max_lift`): the first that clears the bars is taken."""
+    lift_at: float = 0.4
+    """Where the lifted key sits in the move (share of its duration): early, because the arm lags."""
+    clearance: float = 0.004
+    """Least predicted gap between the head and any bar in between (the prediction is good to a few mm)."""
+    ready_above: float = 0.006
+    """The strike may start once the predicted head stays no more than this above its place over the goal
+    bar (it is still coming down from the lift, or the lagging arm holds it up): a strike started higher
+    falls short. The arm need not have settled otherwise: that takes 80 ms more after an ordinary move, and
+    a strike started a few millimetres beside or below its place still hits its bar (bench play)."""
+    shortest: float = 0.05
+    sample: float = 5e-4
+    """Step of the servo prediction (s)..."""
+    look_every: float = 0.004
+    """... and of the head's predicted path checked against the bars (s)."""
+    tail: float = 0.25
+    """How long after the command ends the prediction runs to see the arm settle (s)."""
+
+
+DEFAULT_MOVE = MoveConfig()
+
+
+@dataclass(frozen=True)
+class BarMove:
+    times: np.ndarray
+    """Key times after the start (the first key comes after 0: the arm starts where it is)."""
+    angles: np.ndarray
+    """Key poses; the last is the goal."""
+    arrival: float
+    """When the arm, lagging its command, is near enough over the goal bar to strike (s after the start):
+    the command's end, or later when the head is still coming down from the lift then."""
+    clearance: float
+    """Least predicted gap between the head and the bars it passes over (m)."""
+    lift: float
+
+
+def lift_by_shoulder(head: Head, q: np.ndarray, height: float) -> np.ndarray:
+    """The command `q` with ShoulderPitch turned so that the head is `height` metres higher: the whole arm
+    turns rigidly about the shoulder."""
+    out = np.asarray(q, float).copy()
+    z0 = head(out)[2]
+    for _ in range(4):
+        eps = 1e-4
+        z = head(out)[2]
+        dz = (head(out + np.eye(len(out))[SHOULDER_PITCH] * eps)[2] - z) / eps
+        if abs(dz) < 1e-6:
+            break
+        out[SHOULDER_PITCH] += (z0 + height - z) / dz
+    return out
+
+
+def follow(names: Sequence[str], trajectory: Trajectory, times: np.ndarray, dt: float) -> np.ndarray:
+    """The joints' angles at `times` as they follow `trajectory` through their servo models (all joints at
+    once: one loop over time, starting at rest on the trajectory's first pose)."""
+    models = [ARM_SERVOS[n[1:] if n[1:] in ARM_SERVOS else n] for n in names]
+    w = np.array([m.frequency for m in models])
+    c = 2.0 * np.array([m.damping for m in models]) * w
+    grid = np.arange(times[0], times[-1] + dt, dt)
+    theta = trajectory.sample(float(grid[0])).copy()
+    speed = np.zeros(len(names))
+    out = np.empty((len(grid), len(names)))
+    for k, t in enumerate(grid):
+        out[k] = theta
+        speed += dt * (w * w * (trajectory.sample(float(t)) - theta) - c * speed)
+        theta = theta + dt * speed
+    return np.column_stack([np.interp(times, grid, out[:, j]) for j in range(len(names))])
+
+
+def clearance(points: np.ndarray, bars: Sequence[BarSurface]) -> float:
+    """Least gap (m) between a head at `points` (N x 3, its centre) and the bars' tops."""
+    best = math.inf
+    for bar in bars:
+        rel = points - bar.centre
+        height = rel @ bar.normal
+        beside = np.maximum(np.abs(rel @ bar.across) - bar.half_width, 0.0)
+        gap = np.hypot(beside, np.maximum(height, 0.0)) - nm.BEATER_HEAD_RADIUS
+        best = min(best, float(gap.min()))
+    return best
+
+
+def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray,
+                  bars: Sequence[BarSurface], normal: np.ndarray, config: MoveConfig = DEFAULT_MOVE) -> BarMove:
+    """The move from hover posture `start` to `goal` of `side`'s arm: the lowest lift (and the fastest
+    duration) whose predicted path clears `bars` (those it passes over, the two it goes between included)
+    by `config.clearance`, else the one that clears most. `normal`: the bars' up direction."""
+    names = nm.arm_joint_names(side)
+    start = np.asarray(start, float)
+    goal = np.asarray(goal, float)
+    fastest = max(nm.min_duration(names, start, goal) / config.speed_fraction, config.shortest)
+    wanted = head(goal)
+    lifts = np.arange(config.lift, config.max_lift + 1e-9, config.lift_step)
+    best: BarMove | None = None
+    for stretch in config.durations:
+        for lift in lifts:
+            middle = lift_by_shoulder(head, start + config.lift_at * (goal - start), float(lift))
+            duration = fastest * stretch
+            keys = np.vstack([start, middle, goal])
+            trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)
+            ratio = trajectory.max_speed_ratio()
+            if ratio > 1.0:  # the lift made ShoulderPitch too fast: stretch to keep within its top speed
+                duration *= ratio
+                trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)
+            t = np.arange(0.0, duration + config.tail, config.sample)
+            every = max(1, round(config.look_every / config.sample))
+            t_seen = t[::every]
+            path = np.array([head(p) for p in follow(names, trajectory, t, config.sample)[::every]])
+            gap = clearance(path, bars)
+            late = np.nonzero((path - wanted) @ normal > config.ready_above)[0]
+            ready = float(t_seen[min(late[-1] + 1, len(t_seen) - 1)]) if len(late) else 0.0
+            move = BarMove(trajectory.times[1:].copy(), trajectory.angles[1:].copy(), max(ready, duration), gap,
+                           float(lift))
+            if gap >= config.clearance:
+                return move
+            if best is None or gap > best.clearance:
+                best = move
+    assert best is not None
+    return best
+
+
+__all__ = ["ARM_SERVOS", "DEFAULT_MOVE", "BarMove", "BarSurface", "MoveConfig", "clearance", "follow",
+           "lift_by_shoulder", "plan_bar_move"]
