@@ -256,3 +256,50 @@ def test_the_survey_reaches_each_arm_s_outermost_bar_turning_the_head_where_it_m
     straight = [bar for side, bar, yaw in surveyed if yaw == 0.0]
     turned = [(side, yaw) for side, bar, yaw in surveyed if yaw != 0.0]
     assert straight and turned and all(yaw * side.sign > 0 for side, yaw in turned)
+
+
+def test_a_joint_held_short_of_its_command_is_fitted_with_the_angle_it_holds(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """A joint can stop short of its command (a stop the estimate does not know of: on a NAO a
+    calibration offset moves it) and the encoders say so. Fitted with the angles held, not the commands,
+    such looks agree with the others: no restart, the arm is servoed, and its correction holds at the bars
+    where the joint is free. (Fitted with the commands, the looks contradict each other: the estimate is
+    thrown away and the visitor asked to place the beater again.)"""
+    stop = math.radians(-105.0)  # LElbowYaw: the E bar and the bars below it are commanded beyond
+
+    def held(q: np.ndarray) -> np.ndarray:
+        return np.concatenate([q[:2], [max(float(q[2]), stop)], q[3:]])
+
+    real = TRUE_ARMS[Side.LEFT]
+    T = ACCEPTED.nominal_pose()
+    servo = VisualServo(T, instrument, CALIBRATION, table, sides=(Side.LEFT,))
+    step = servo.first()
+    stopped = 0
+    while isinstance(step, ServoStep):
+        command = step.commands[Side.LEFT].q
+        q = held(command)
+        stopped += int(float(np.max(np.abs(q - command))) > 1e-6)
+        step = servo.update(step, CAMERA, {Side.LEFT: see(real, q)}, {Side.LEFT: q})
+        assert servo.estimates[Side.LEFT].observations[-1].q == pytest.approx(q)
+    assert stopped >= 3
+    assert step.reports[Side.LEFT].status is ArmStatus.OK
+    assert servo.restarts[Side.LEFT] == 0
+    targets = corrected_targets(T, instrument, {Side.LEFT: step.estimates[Side.LEFT], Side.RIGHT: None}, table)
+    for bar in (3, 4, 5):
+        q = targets[bar].q(Side.LEFT)
+        assert held(q) == pytest.approx(q)
+        assert np.linalg.norm(real.head(q) - targets[bar].hover) < 0.001
+
+
+def test_a_head_seen_in_some_looks_only_is_still_seen(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """A head at the edge of what the detector accepts (found in one frame, not in the next) is not
+    reported "not seen" after three misses in all: only misses in a row give up on an arm once seen."""
+    servo = VisualServo(ACCEPTED.nominal_pose(), instrument, CALIBRATION, table)
+    looks = dict.fromkeys(SIDES, 0)
+
+    def in_view(side: Side, step: ServoStep) -> bool:
+        looks[side] += 1
+        return side is Side.LEFT or looks[side] in (1, 2, 4, 6, 8, 10)
+
+    result, _ = run(servo, TRUE_ARMS, np.random.default_rng(0), in_view=in_view, pixel_noise=0.3, motor_noise=0.003)
+    assert result.reports[Side.RIGHT].status is not ArmStatus.NOT_SEEN
+    assert Side.RIGHT in result.usable()

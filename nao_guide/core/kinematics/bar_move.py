@@ -35,6 +35,9 @@ ARM_SERVOS: dict[str, ServoModel] = {
 simulation (the median of six moves per joint; the arm's joints are coupled, so a joint's figures vary by
 about a third from move to move). A real NAO's are to be identified the same way."""
 
+SPEED_ROUNDING = 1.001
+"""A move stretched to the joints' top speed is stretched this much more (rounding must not exceed it)."""
+
 SHOULDER_PITCH = 0
 """Index of ShoulderPitch in an arm's joint vector: the thesis' joint for height."""
 
@@ -163,7 +166,7 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
             trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)
             ratio = trajectory.max_speed_ratio()
             if ratio > 1.0:  # the lift made ShoulderPitch too fast: stretch to keep within its top speed
-                duration *= ratio
+                duration *= ratio * SPEED_ROUNDING
                 trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)
             t = np.arange(0.0, duration + config.tail, config.sample)
             every = max(1, round(config.look_every / config.sample))
