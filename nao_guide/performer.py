@@ -31,13 +31,13 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
 
 from nao_guide.core import nao_model as nm
-from nao_guide.core.frames import planar_yaw
+from nao_guide.core.frames import apply, planar_yaw
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import DEFAULT_STRIKE, BarTarget, ReachTable, load_reach_table, merge_strikes
 from nao_guide.core.kinematics.bar_move import DEFAULT_MOVE, BarMove, BarSurface, Head, MoveConfig, plan_bar_move
@@ -95,7 +95,8 @@ class PlayConfig:
     servo_move_speed: float = 0.3
     """Share of the joints' top speed for servo moves (slow: the head must not swing onto the bars)."""
     move_speed: float = 0.6
-    """Share of the joints' top speed for moves into place before playing."""
+    """Share of the joints' top speed for moves into place before playing (planned like the moves between
+    bars: from the servo's last bar to the song's first, a plain move dragged the head across the bars)."""
     moves: MoveConfig = DEFAULT_MOVE
     """Moves between bars while playing: lifted and timed so the lagging arm clears the bars in between."""
     start_gap: float = 0.4
@@ -221,13 +222,12 @@ class _Timing:
     will have it (the head waits `lower_by` below the hover point, so it meets the bar a little early)."""
 
     def __init__(self, targets: Sequence[BarTarget], contact: Mapping[tuple[Side, int], float],
-                 heads: Mapping[Side, Head], across: np.ndarray, widths: Sequence[float],
-                 config: MoveConfig) -> None:
+                 heads: Mapping[Side, Head], bars: Sequence[BarSurface], config: MoveConfig) -> None:
         self._base = TargetTiming(tuple(targets), speed_fraction=config.speed_fraction)
         self._targets = tuple(targets)
         self._contact = contact
-        self._heads = heads
-        self._bars = [BarSurface(t.surface, t.normal, across, 0.5 * w) for t, w in zip(targets, widths, strict=True)]
+        self.heads = heads
+        self._bars = tuple(bars)
         self._config = config
         self._moves: dict[tuple[Side, int, int], BarMove] = {}
         self.settle = self._base.settle
@@ -243,7 +243,7 @@ class _Timing:
         key = (side, start, goal)
         if key not in self._moves:
             over = self._bars[min(start, goal):max(start, goal) + 1]
-            self._moves[key] = plan_bar_move(side, self._heads[side], self._targets[start].q(side),
+            self._moves[key] = plan_bar_move(side, self.heads[side], self._targets[start].q(side),
                                              self._targets[goal].q(side), over, self._targets[goal].normal,
                                              self._config)
         return self._moves[key]
@@ -432,13 +432,9 @@ class Performer:
                    + ("s" if len(sides) > 1 else ""))
         step: ServoStep | ServoResult = servo.first()
         while isinstance(step, ServoStep):
-            names: list[str] = ["HeadYaw"]
-            goal: list[float] = [step.head_yaw]
-            for side, command in step.commands.items():
-                names.extend(arm_joint_names(side))
-                goal.extend(command.q)
-            self._move(names, np.array(goal), cfg.servo_move_speed, minimum=0.4)
-            self._settle(names)
+            heads = {s: servo.estimates[s].head for s in step.commands}
+            goals = {s: c.q for s, c in step.commands.items()}
+            self._settle(self._travel(goals, heads, cfg.servo_move_speed, 0.4, head_yaw=step.head_yaw))
             image = self.look()
             self.servo_looks += 1
             expected = {s: c.expected_head for s, c in step.commands.items()}
@@ -501,8 +497,38 @@ class Performer:
                 contact[(side, target.index)] = expected_contact(target, side, estimate)
         assert self.T_torso_instrument is not None
         heads = {s: ((self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s)).head for s in SIDES}
-        return _Timing(targets, contact, heads, self.T_torso_instrument[:3, 0].copy(),
-                       [b.width for b in self.instrument.bars], self.config.moves)
+        return _Timing(targets, contact, heads, self._bar_surfaces(), self.config.moves)
+
+    def _bar_surfaces(self) -> list[BarSurface]:
+        """The bars' tops where the instrument was perceived, as moves must clear them."""
+        T = self.T_torso_instrument
+        assert T is not None
+        return [BarSurface(apply(T, self.instrument.sweet_spot(b.index)), T[:3, 2].copy(), T[:3, 0].copy(),
+                           0.5 * b.width) for b in self.instrument.bars]
+
+    def _travel(self, goals: Mapping[Side, np.ndarray], heads: Mapping[Side, Head], speed: float,
+                minimum: float, head_yaw: float | None = None) -> list[str]:
+        """Arms to the commands `goals` over the bars, not through them (each move planned as those between
+        bars are, from `speed` of the joints' top speed, taking at least `minimum` seconds), the head turned
+        to `head_yaw` meanwhile; waited for. The joints moved."""
+        assert self.T_torso_instrument is not None
+        config = replace(self.config.moves, speed_fraction=speed, shortest=minimum)
+        bars = self._bar_surfaces()
+        end = self.robot.time()
+        names: list[str] = []
+        if head_yaw is not None:
+            now = self.robot.joint_positions(("HeadYaw",))
+            duration = max(minimum, nm.min_duration(("HeadYaw",), now, np.array([head_yaw])) / speed)
+            end = max(end, self._start(("HeadYaw",), np.array([duration]), np.array([[head_yaw]])))
+            names.append("HeadYaw")
+        for side, goal in goals.items():
+            arm = arm_joint_names(side)
+            move = plan_bar_move(side, heads[side], self.robot.joint_positions(arm), goal, bars,
+                                 self.T_torso_instrument[:3, 2], config)
+            end = max(end, self._start(arm, move.times, move.angles))
+            names.extend(arm)
+        self._wait_until(end)
+        return names
 
     # --- playing ---------------------------------------------------------------------------------------
     def prepare(self) -> bool:
@@ -600,14 +626,8 @@ class Performer:
         """Play plan[start:]; returns len(plan) when done. Raises _Pause to pause."""
         cfg = self.config
         part = plan[start:]
-        bars = first_bars(part)
-        names: list[str] = []
-        goal: list[float] = []
-        for side, bar in bars.items():
-            names.extend(arm_joint_names(side))
-            goal.extend(targets[bar].q(side))
-        self._move(names, np.array(goal), cfg.move_speed, minimum=0.3)
-        self._settle(names)
+        goals = {side: targets[bar].q(side) for side, bar in first_bars(part).items()}
+        self._settle(self._travel(goals, timing.heads, cfg.move_speed, minimum=0.3))
         t0 = self.robot.time() + cfg.start_gap + lead_in([_shift(p, -part[0].time) for p in part], timing)
         actions = self._schedule(plan, start, targets, timing, t0)
         for note in report.notes[start:]:
@@ -729,13 +749,9 @@ class Performer:
         step = servo.first()
         if not isinstance(step, ServoStep):
             return list(SIDES)
-        names: list[str] = []
-        goal: list[float] = []
-        for side, command in step.commands.items():
-            names.extend(arm_joint_names(side))
-            goal.extend(command.q)
-        self._move(names, np.array(goal), self.config.servo_move_speed, minimum=0.4)
-        self._settle(names)
+        heads = {s: servo.estimates[s].head for s in step.commands}
+        goals = {s: c.q for s, c in step.commands.items()}
+        self._settle(self._travel(goals, heads, self.config.servo_move_speed, 0.4))
         image = self.look()
         expected = {s: c.expected_head for s, c in step.commands.items()}
         sightings = self._look_for_heads(image, expected, expected, self.config.servo.search_radius)

@@ -21,7 +21,7 @@ from nao_guide.robot.sim.ear import SimEar
 from nao_guide.robot.sim.keyframe_capture import simulated_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Grip, default_scenario, with_overrides
-from nao_guide.robot.sim.scoring import score_report
+from nao_guide.robot.sim.scoring import score_report, stray_contacts
 from nao_guide.robot.sim.world import Simulation
 
 ONSET_MS = 20.0
@@ -51,6 +51,8 @@ def session():  # type: ignore[no-untyped-def]
     perception = performer.perceive()
     assert perception.found and perception.in_region, perception.message
     result = performer.servo()
+    touched = stray_contacts([], sim.hits.events)  # the servo's looks over the bars, and the moves between
+    assert not touched, f"the servo touched the instrument: {touched}"
     yield sim, robot, performer, result, events
     robot.close()
 
@@ -103,6 +105,8 @@ def test_the_schedule_keeps_tempo_on_a_real_run(session) -> None:  # type: ignor
     assert kinds.count("note") == report.planned and "done" in kinds
     # It listened: every note heard right.
     assert report.heard == {"right": 14, "wrong": 0, "missed": 0}  # a chord is one check
+    # Nothing else sounded: no beater brushed a bar moving into place or between bars.
+    assert stray_contacts([report], sim.hits.since(start)) == []
 
 
 def test_a_moved_instrument_pauses_the_song_and_it_recovers(session) -> None:  # type: ignore[no-untyped-def]

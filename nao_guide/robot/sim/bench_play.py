@@ -135,12 +135,12 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, table: Any, kse
                 report = PerformanceReport(song.title, TEMPO, planned=0, messages=[str(exc)])
             reports.append(report)
             notes = score_report(report, sim.hits.events).notes
-            score.strays += len(stray_contacts(report, sim.hits.events))
             score.notes.extend(notes)
             if report.tempo == TEMPO:
                 score.onsets_at_tempo.extend(n.onset_error for n in notes if not math.isnan(n.onset_error))
             planned = report.planned or len(plan_song(song, tempo=TEMPO))
             score.notes.extend(_unplayed(planned - report.played))
+        score.strays = len(stray_contacts(reports, sim.hits.events))
         return score, reports, performer
     finally:
         robot.close()

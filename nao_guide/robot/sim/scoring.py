@@ -75,16 +75,11 @@ def score_notes(notes: Sequence[tuple[int, float, str, int]], events: Sequence[H
     return score
 
 
-def stray_contacts(report: object, events: Sequence[HitEvent], window: float = WINDOW,
-                   before: float = 1.0, after: float = 0.3) -> list[HitEvent]:
-    """Contacts during a performance that belong to no note: a beater that touched a bar (or anything)
-    on its way between bars, heard as a stray note. From `before` seconds ahead of the first onset (the
-    arms moving into place) to `after` past the last."""
-    notes = [n for n in getattr(report, "notes", []) if not math.isnan(n.started)]
-    if not notes:
-        return []
-    start, end = notes[0].onset - before, notes[-1].onset + after
-    return [e for e in events if start <= e.time <= end and e.kind != "resting"
+def stray_contacts(reports: Sequence[object], events: Sequence[HitEvent], window: float = WINDOW) -> list[HitEvent]:
+    """Contacts that belong to no note of the performances `reports` (a whole session: the servo's looks,
+    the moves into place and between bars): a beater touching a bar, or anything, heard as a stray note."""
+    notes = [n for r in reports for n in getattr(r, "notes", []) if not math.isnan(n.started)]
+    return [e for e in events if e.kind != "resting"
             and not any(n.planned.side is e.side and abs(e.time - n.onset) <= window for n in notes)]
 
 
