@@ -130,6 +130,8 @@ _FIXED: dict[str, dict[str, str]] = {
                       "centimetres from my body, with the long bars on my left.",
         "give_up": "I'm sorry, I can't get the metallophone into a good place. Please ask a member of staff "
                    "for help.",
+        "give_up_touch": "Nobody touched my head, so I stop here. Please ask a member of staff to start me "
+                         "again.",
         "press_head": "Now please touch the top of my head to go on.",
         "press_head_again": "Please touch the top of my head when you are ready.",
         "beater_request.left": "Please put a beater in my left hand, with the yellow line at my middle finger, "
@@ -172,6 +174,8 @@ _FIXED: dict[str, dict[str, str]] = {
                       "centimeter van mijn lichaam, met de lange staven aan mijn linkerkant.",
         "give_up": "Het spijt me, het lukt me niet om de metallofoon goed neer te zetten. Vraag een medewerker "
                    "om hulp.",
+        "give_up_touch": "Niemand heeft mijn hoofd aangeraakt, dus ik stop hier. Vraag een medewerker om mij "
+                         "opnieuw te starten.",
         "press_head": "Raak nu de bovenkant van mijn hoofd aan om verder te gaan.",
         "press_head_again": "Raak de bovenkant van mijn hoofd aan als je klaar bent.",
         "beater_request.left": "Leg een stokje in mijn linkerhand, met de gele streep bij mijn middelvinger, en "

@@ -224,6 +224,17 @@ def test_nobody_there_reminds_now_and_then_and_gives_up_politely() -> None:
     assert said[-1].key == "give_up" and guide.result.reason
 
 
+def test_no_touch_on_the_head_ends_with_words_that_say_so() -> None:
+    """Placed, but nobody touches the head: the robot says that is why it stops (not that it could not get
+    the instrument into a good place, which it did)."""
+    cfg = GuideConfig(touch_limit=20.0)
+    guide, _robot, _sim, events = _world(0, visitor=VisitorConfig(touch_seconds=(1000.0, 1001.0)), config=cfg)
+    assert not guide.place()
+    keys = [s.key for s in _said(events)]
+    assert "good" in keys and keys[-1] == "give_up_touch" and "give_up" not in keys
+    assert guide.result.placed and guide.result.reason == "no touch on my head"
+
+
 def test_a_stubborn_visitor_is_rephrased_to_then_asked_to_start_over_and_the_robot_gives_up() -> None:
     cfg = GuideConfig()
     guide, _robot, sim, events = _world(3, visitor=STUBBORN, config=cfg)

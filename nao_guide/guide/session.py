@@ -259,7 +259,7 @@ class Guide:
                     self.result.placement_seconds = good_at - start
                     self._emit(Placed(now, good_at - start))
                     if not self._ask_and_wait("press_head", "press_head_again"):
-                        return self._give_up_placement("no touch on my head")
+                        return self._give_up_placement("no touch on my head", "give_up_touch")
                     return True
                 continue
             good_looks = 0
@@ -282,8 +282,8 @@ class Guide:
     def _speech_seconds(self, text: str) -> float:
         return len(text.split()) / self.config.words_per_second
 
-    def _give_up_placement(self, why: str) -> bool:
-        self.say("give_up")
+    def _give_up_placement(self, why: str, words: str = "give_up") -> bool:
+        self.say(words)
         self.result.reason = why
         self._problem(why)
         return False
