@@ -495,7 +495,6 @@ class Performer:
             for side in target.sides:
                 estimate = (self.estimates.get(side) if self.servo_enabled else None) or ArmEstimate(side)
                 contact[(side, target.index)] = expected_contact(target, side, estimate)
-        assert self.T_torso_instrument is not None
         heads = {s: ((self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s)).head for s in SIDES}
         return _Timing(targets, contact, heads, self._bar_surfaces(), self.config.moves)
 

@@ -31,9 +31,10 @@ ARM_SERVOS: dict[str, ServoModel] = {
     "ElbowRoll": ServoModel(frequency=100.0, damping=1.4),
     "WristYaw": ServoModel(frequency=320.0, damping=1.3),
 }
-"""How each arm joint follows its command: identified with `identify_servo` from moves between bars in the
-simulation (the median of six moves per joint; the arm's joints are coupled, so a joint's figures vary by
-about a third from move to move). A real NAO's are to be identified the same way."""
+"""How each arm joint follows its command: identified with `identify_servo` from six moves between bars
+per joint in the simulation. The joints are coupled, so a joint's figures vary from move to move (the
+shoulder's frequency from 87 to 290 rad/s); these sit at the slower end, which predicts more lag, the
+safe side for clearing the bars. A real NAO's are to be identified the same way."""
 
 SPEED_ROUNDING = 1.001
 """A move stretched to the joints' top speed is stretched this much more (rounding must not exceed it)."""
@@ -60,8 +61,8 @@ class MoveConfig:
     speed_fraction: float = 0.6
     """Share of the joints' top speed the command moves at (before any slowing down)."""
     lift: float = 0.0
-    """The least lift half-way (ShoulderPitch): a joint-space move between neighbours sags by up to 5 mm,
-    which the 7 mm a hovering head leaves mostly allows..."""
+    """The least lift (ShoulderPitch, at `lift_at`): none, since between neighbours a joint-space move's
+    sag of up to 5 mm mostly fits in the 7 mm a hovering head leaves; the prediction says when it does not."""
     lift_step: float = 0.004
     max_lift: float = 0.032
     durations: tuple[float, ...] = (0.75, 1.0, 1.3, 1.7, 2.2)
@@ -70,19 +71,21 @@ class MoveConfig:
     lift_at: float = 0.4
     """Where the lifted key sits in the move (share of its duration): early, because the arm lags."""
     clearance: float = 0.004
-    """Least predicted gap between the head and any bar in between (the prediction is good to a few mm)."""
+    """Least predicted gap between the head and any bar it passes over: measured against the simulated arm,
+    the prediction is within 1.5 mm on a move to a neighbour and 4.4 mm on a leap of four bars."""
     ready_above: float = 0.006
     """The strike may start once the predicted head stays no more than this above its place over the goal
     bar (it is still coming down from the lift, or the lagging arm holds it up): a strike started higher
     falls short. The arm need not have settled otherwise: that takes 80 ms more after an ordinary move, and
     a strike started a few millimetres beside or below its place still hits its bar (bench play)."""
     shortest: float = 0.05
+    """No move is commanded faster than this (s)."""
     sample: float = 5e-4
     """Step of the servo prediction (s)..."""
     look_every: float = 0.004
     """... and of the head's predicted path checked against the bars (s)."""
     tail: float = 0.25
-    """How long after the command ends the prediction runs to see the arm settle (s)."""
+    """How long after the command ends the prediction runs, to see when the head has come down (s)."""
 
 
 DEFAULT_MOVE = MoveConfig()
@@ -160,7 +163,8 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
     best: BarMove | None = None
     for stretch in config.durations:
         for lift in lifts:
-            middle = lift_by_shoulder(head, start + config.lift_at * (goal - start), float(lift))
+            lifted = lift_by_shoulder(head, start + config.lift_at * (goal - start), float(lift))
+            middle = nm.clamp_angles(names, lifted)  # within the joints' limits, as every command
             duration = fastest * stretch
             keys = np.vstack([start, middle, goal])
             trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)
