@@ -48,6 +48,7 @@ from nao_guide.core.player import PlannedStrike, TargetTiming, Unplayable, arm_s
 from nao_guide.core.servo import (
     DEFAULT_SERVO,
     ArmEstimate,
+    ArmStatus,
     ServoConfig,
     ServoResult,
     ServoStep,
@@ -61,6 +62,7 @@ from nao_guide.core.vision.beater import OURS as BEATER_OURS
 from nao_guide.core.vision.beater import BeaterDetectorConfig, HeadSighting, detect_heads
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
 from nao_guide.core.vision.tracking import InstrumentTracker
+from nao_guide.prompts import LANGUAGES, render
 from nao_guide.robot.base import CameraImage, Robot
 
 TIME_EPSILON = 1e-6
@@ -280,8 +282,13 @@ class Performer:
                  config: PlayConfig = DEFAULT_PLAY, progress: Progress | None = None, ear: Ear | None = None,
                  servo_enabled: bool = True, should_stop: Callable[[], bool] | None = None,
                  region: AcceptedRegion = ACCEPTED,
-                 on_heads: Callable[[CameraImage, dict[Side, HeadSighting]], None] | None = None) -> None:
+                 on_heads: Callable[[CameraImage, dict[Side, HeadSighting]], None] | None = None,
+                 lang: str = "en") -> None:
+        if lang not in LANGUAGES:
+            raise ValueError(f"unknown language {lang!r}: use one of {', '.join(LANGUAGES)}")
         self.robot = robot
+        self.lang = lang
+        """The language the robot speaks in (nao_guide/prompts.py)."""
         self.detector = detector
         self.instrument: Instrument = detector.instrument
         self.calibration = detector.calibration
@@ -308,7 +315,9 @@ class Performer:
         if self.progress is not None:
             self.progress(PlayEvent(kind, self.robot.time(), message, **fields))  # type: ignore[arg-type]
 
-    def _say(self, text: str) -> None:
+    def _say(self, key: str) -> None:
+        """Say the prompt `key` in the robot's language."""
+        text = render(self.lang, key)
         self._tell("say", text)
         self.robot.say(text)
 
@@ -451,8 +460,11 @@ class Performer:
             self._tell("servo", f"{side.value} beater: {report.status.value} after {report.iterations} looks"
                        f" ({self.estimates[side].describe() if side in self.estimates else 'no estimate'})",
                        side=side)
-        for message in result.messages:
-            self._say(message)
+        for side, report in result.reports.items():  # the details are in the servo events above
+            if report.status is ArmStatus.REGRIP:
+                self._say(f"beater_wrong.{side.value}")
+            elif report.status is ArmStatus.NOT_SEEN:
+                self._say(f"beater_lost.{side.value}")
         return result
 
     def _look_for_heads(self, image: CameraImage, expected: Mapping[Side, np.ndarray],
@@ -551,6 +563,8 @@ class Performer:
         try:
             if not self.prepare():
                 report.messages.append("could not get ready to play")
+                if self.servo_result is not None and not self.servo_result.ok:
+                    report.messages.extend(self.servo_result.messages)
                 self.safe_pose()
                 return report
             targets = self.targets()
@@ -717,10 +731,10 @@ class Performer:
             if perception.found and perception.in_region:
                 break
             if self.robot.time() > deadline:
-                self._say("I cannot see the instrument where I can play it, so I stop here.")
+                self._say("cannot_play_here")
                 return None
             if not asked:
-                self._say("Please put the instrument back in front of me.")
+                self._say("put_back")
                 asked = True
             self._wait_until(self.robot.time() + 1.0)
         self.tracker.reset()
@@ -736,6 +750,7 @@ class Performer:
                     self.estimates.pop(s, None)
                 result = self.servo(sides)
                 if not result.ok:
+                    report.messages.extend(result.messages)
                     return None
         targets = self.targets()
         return targets, self._timing(targets)

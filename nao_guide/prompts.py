@@ -153,6 +153,12 @@ _FIXED: dict[str, dict[str, str]] = {
                                 "at my middle finger, then touch my head.",
         "beater_not_seen.right": "I can't see my right beater. Please put it in my right hand with the yellow "
                                  "line at my middle finger, then touch my head.",
+        "put_back": "Please put the metallophone back in front of me.",
+        "cannot_play_here": "I cannot see the metallophone where I can play it, so I stop here.",
+        "beater_wrong.left": "My left beater is not held right.",
+        "beater_wrong.right": "My right beater is not held right.",
+        "beater_lost.left": "I can't see my left beater any more.",
+        "beater_lost.right": "I can't see my right beater any more.",
         "play_start": "Now I will play {title}.",
         "play_done": "That was {title}. Thank you for listening!",
         "play_failed": "I'm sorry, that did not go as it should.",
@@ -198,6 +204,13 @@ _FIXED: dict[str, dict[str, str]] = {
                                 "mijn middelvinger, en raak dan mijn hoofd aan.",
         "beater_not_seen.right": "Ik zie mijn rechterstokje niet. Leg het in mijn rechterhand met de gele streep "
                                  "bij mijn middelvinger, en raak dan mijn hoofd aan.",
+        "put_back": "Zet de metallofoon alsjeblieft terug voor me.",
+        "cannot_play_here": "Ik zie de metallofoon niet op een plek waar ik hem kan bespelen, dus ik stop "
+                            "hier.",
+        "beater_wrong.left": "Mijn linkerstokje zit niet goed.",
+        "beater_wrong.right": "Mijn rechterstokje zit niet goed.",
+        "beater_lost.left": "Ik zie mijn linkerstokje niet meer.",
+        "beater_lost.right": "Ik zie mijn rechterstokje niet meer.",
         "play_start": "Nu speel ik {title}.",
         "play_done": "Dat was {title}. Bedankt voor het luisteren!",
         "play_failed": "Het spijt me, dat ging niet zoals het hoort.",

@@ -158,6 +158,21 @@ def test_every_key_the_guide_says_is_in_the_catalogue() -> None:
                 prompts.render(lang, f"{prefix}.{side}")
 
 
+def test_the_performer_speaks_from_the_catalogue_in_the_guide_s_language() -> None:
+    """What the robot says while playing (put the instrument back, a beater lost) is in both languages."""
+    import re
+    from pathlib import Path
+
+    source = (Path(prompts.__file__).parent / "performer.py").read_text(encoding="utf-8")
+    said = set(re.findall(r'self\._say\(f?"([a-z_.{}]+)"', source))
+    assert {"put_back", "cannot_play_here", "beater_wrong.{side.value}", "beater_lost.{side.value}"} <= said
+    for key in said:
+        for side in ("left", "right"):
+            for lang in prompts.LANGUAGES:
+                assert prompts.render(lang, key.replace("{side.value}", side))
+    assert prompts.render("nl", "put_back") != prompts.render("en", "put_back")
+
+
 @pytest.mark.parametrize("lang", prompts.LANGUAGES)
 def test_advice_is_spoken_with_its_amount_in_words_and_the_robots_own_sides(lang: str) -> None:
     for kind in MOVES:

@@ -65,7 +65,8 @@ class Guide:
         self.advisor = Advisor(region)
         self.performer = Performer(cast(Robot, PerformerRobot(robot, self._performer_said)), detector,
                                    table=table, progress=self._on_play_event, ear=ear,
-                                   servo_enabled=servo_enabled, region=region, on_heads=self._on_heads)
+                                   servo_enabled=servo_enabled, region=region, on_heads=self._on_heads,
+                                   lang=lang)
         self.stage = Stage.CONNECT
         self.result = GuideResult()
         self._continue = threading.Event()
