@@ -18,8 +18,9 @@ CORE_EXCEPTIONS = {"core/midi.py": {"mido"}}
 """MIDI import/export is part of the song format (issue 5 puts it in core/songs): mido is its one extra."""
 UI_PACKAGES = ("nao_guide.screens", "nao_guide.widgets", "nao_guide.app")
 ABOVE_ROBOT = (*UI_PACKAGES, "nao_guide.guide", "nao_guide.commands", "nao_guide.cli")
-GUIDE_MODULES = ("speech.py", "prompts.py", "performer.py", "headless.py")
-"""With guide/: the session and what it speaks with, shared by the terminal guide and the headless run."""
+GUIDE_MODULES = ("speech.py", "prompts.py", "headless.py")
+"""With guide/ and performer/: the session and what it speaks and plays with, shared by the terminal guide
+and the headless run."""
 BENCHMARK_DRIVERS = ("bench",)
 """robot/sim/bench*.py run whole sessions (perception, servo, the performer) the way the tests do."""
 
@@ -92,7 +93,7 @@ def test_robot_does_not_import_the_layers_above_it(path: Path) -> None:
 
 
 @pytest.mark.parametrize("path", [p for p in MODULES if _rel(p) in GUIDE_MODULES
-                                  or _rel(p).startswith("guide/")], ids=_rel)
+                                  or _rel(p).startswith(("guide/", "performer/"))], ids=_rel)
 def test_the_guide_is_free_of_the_ui(path: Path) -> None:
     bad = sorted(n for n in _imports(path) if _under(n, UI_PACKAGES) or _top(n) == "textual")
     assert not bad, f"{_rel(path)} imports {bad}: the guide's flow is UI-free (the TUI and headless mode share it)"

@@ -163,7 +163,8 @@ def test_the_performer_speaks_from_the_catalogue_in_the_guide_s_language() -> No
     import re
     from pathlib import Path
 
-    source = (Path(prompts.__file__).parent / "performer.py").read_text(encoding="utf-8")
+    package = Path(prompts.__file__).parent / "performer"
+    source = "\n".join(p.read_text(encoding="utf-8") for p in sorted(package.glob("*.py")))
     said = set(re.findall(r'self\._say\(f?"([a-z_.{}]+)"', source))
     assert {"put_back", "cannot_play_here", "beater_wrong.{side.value}", "beater_lost.{side.value}"} <= said
     for key in said:

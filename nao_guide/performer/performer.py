@@ -1,55 +1,26 @@
-"""The performer: drives any Robot through a song — perceive the instrument, servo both beaters, plan, play.
-
-    performer = Performer(robot, detector, progress=on_event)     # detector: vision.InstrumentDetector
-    performer.perceive()                 # where is the instrument? (Perception; .in_region, .message)
-    performer.servo()                    # both beaters over the E bars, corrected (ServoResult; .ok, .messages)
-    report = performer.play(song, tempo=120)                      # PerformanceReport
-    performer.request_stop()             # from any thread: halts within a poll (20 ms of robot time)
-
-What it does while playing:
-
-- **On the beat.** Each strike starts `contact delay` before its note's onset, at a robot time computed from
-  one clock for the whole song (`wait_until(onset - contact)`), never "sleep after each move". Moves between
-  bars start as soon as the arm's previous strike is over. A chord is one trajectory for both arms.
-- **Watching.** Between notes, where the gap allows a camera frame, it follows the instrument (the vision
-  tracker). If it moved more than a few millimetres (seen twice), the song pauses: arms up, look again, and
-  if the instrument is still where the robot can play, one look per beater checks the grip (and re-servos it
-  if it slipped), the bars are re-targeted and the song resumes from the next note. If it left the region,
-  the robot asks for it to be put back and waits.
-- **Listening.** With an ear (the simulation's microphone; a real NAO has none yet), every note is checked by
-  sound (core/listening): right, wrong or missed, counted; two misses on the same bar re-servo that arm
-  (without servoing they are only counted).
-- **Stopping.** `request_stop()` (or `should_stop`, polled) freezes the arms at once and lifts them to the
-  ready pose (beaters clear of the instrument).
-
-Everything is reported through `progress(PlayEvent)` so a guide or a command line can show it.
-No robot-specific code: the simulation and a real NAO go through the same `Robot` protocol.
-"""
+"""The Performer (see the package's docstring)."""
 
 from __future__ import annotations
 
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
-from typing import Protocol
+from dataclasses import replace
 
 import numpy as np
 
 from nao_guide.core import nao_model as nm
 from nao_guide.core.frames import apply, planar_yaw
 from nao_guide.core.instrument import Instrument
-from nao_guide.core.kinematics import DEFAULT_STRIKE, BarTarget, ReachTable, load_reach_table, merge_strikes
-from nao_guide.core.kinematics.bar_move import DEFAULT_MOVE, BarMove, BarSurface, Head, MoveConfig, plan_bar_move
-from nao_guide.core.listening import DEFAULT_LISTENING, Heard, ListeningConfig, NoteCheck, check_note
+from nao_guide.core.kinematics import BarTarget, ReachTable, load_reach_table
+from nao_guide.core.kinematics.bar_move import BarSurface, Head, plan_bar_move
+from nao_guide.core.listening import Heard, check_note
 from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion
-from nao_guide.core.player import PlannedStrike, TargetTiming, Unplayable, arm_steps, first_bars, lead_in, plan_song
+from nao_guide.core.player import PlannedStrike, Unplayable, arm_steps, first_bars, lead_in, plan_song
 from nao_guide.core.servo import (
-    DEFAULT_SERVO,
     ArmEstimate,
     ArmStatus,
-    ServoConfig,
     ServoResult,
     ServoStep,
     VisualServo,
@@ -58,221 +29,26 @@ from nao_guide.core.servo import (
     slipped,
 )
 from nao_guide.core.song_model import Song
-from nao_guide.core.vision.beater import OURS as BEATER_OURS
 from nao_guide.core.vision.beater import BeaterDetectorConfig, HeadSighting, detect_heads
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
 from nao_guide.core.vision.tracking import InstrumentTracker
+from nao_guide.performer.records import (
+    DEFAULT_PLAY,
+    Ear,
+    NotePlayed,
+    Perception,
+    PerformanceReport,
+    PerformanceStopped,
+    PlayConfig,
+    PlayEvent,
+    Progress,
+)
+from nao_guide.performer.schedule import Action, Pause, PlayTiming, expected_contact, merge_chords, position, shift
 from nao_guide.prompts import LANGUAGES, render
 from nao_guide.robot.base import CameraImage, Robot
 
 TIME_EPSILON = 1e-6
 """Robot times this close count as reached (a simulation steps in whole physics steps)."""
-
-
-class Ear(Protocol):
-    """A microphone: samples of the robot-clock interval [start, end) and their rate."""
-
-    def listen(self, start: float, end: float) -> tuple[np.ndarray, int]: ...
-
-
-@dataclass(frozen=True)
-class PlayConfig:
-    """How the performer plays. Seconds, metres, radians."""
-
-    hover_height: float = 0.025
-    """Beater-head centre above a bar between strikes. The servo works at the instrument's hover height (the
-    thesis' 2 cm); playing waits 5 mm higher, which widens the heights a strike forgives: measured in the
-    simulation, a head from 12 mm low to 1 mm high still strikes cleanly from 25 mm, from 6 mm low to 1 mm
-    high from 20 mm."""
-    lower_by: float = 0.0055
-    """The head waits this much below `hover_height` (the middle of that window): a strike that falls short
-    is a missed note, one a few millimetres deeper only sounds louder."""
-    settle: float = 0.12
-    """After a servo move, at least this long before a frame is taken..."""
-    settle_max: float = 1.0
-    """... and until the encoders stop moving (the joints creep to their command for a while after a
-    move: a frame taken too early sees the head where it will not stay), at most this long."""
-    settle_rate: float = math.radians(0.05)
-    """Encoders moving less than this (rad) from one poll to the next count as still."""
-    servo_move_speed: float = 0.3
-    """Share of the joints' top speed for servo moves (slow: the head must not swing onto the bars)."""
-    move_speed: float = 0.6
-    """Share of the joints' top speed for moves into place before playing (planned like the moves between
-    bars: from the servo's last bar to the song's first, a plain move dragged the head across the bars)."""
-    moves: MoveConfig = DEFAULT_MOVE
-    """Moves between bars while playing: lifted and timed so the lagging arm clears the bars in between."""
-    start_gap: float = 0.4
-    """From the arms reaching their first bars to the first strike."""
-    poll: float = 0.02
-    """Longest wait between checks for a stop request (robot time)."""
-    watch: bool = True
-    watch_interval: float = 0.8
-    """Look at the instrument at most this often while playing..."""
-    look_cost: float = 0.08
-    """... and only in a gap one and a half times this long before the next strike or move (grown to the
-    longest a look has really taken, servo looks included)."""
-    moved_distance: float = 0.004
-    """The instrument moved when its centre is this far from where the bars were targeted..."""
-    moved_yaw: float = math.radians(1.5)
-    """... or turned this much."""
-    wait_for_instrument: float = 60.0
-    """How long to wait for a person to put the instrument back before giving up."""
-    perceive_frames: int = 6
-    """Frames tried to find the instrument before giving up."""
-    listen: bool = True
-    """Check notes by ear when there is an ear."""
-    misses_to_reservo: int = 2
-    """Missed or wrong notes on the same bar that make the robot re-servo that arm."""
-    servo: ServoConfig = DEFAULT_SERVO
-    beater: BeaterDetectorConfig = BEATER_OURS
-    listening: ListeningConfig = DEFAULT_LISTENING
-
-
-DEFAULT_PLAY = PlayConfig()
-
-
-@dataclass(frozen=True)
-class PlayEvent:
-    """One thing worth telling: what happened, when (robot clock), and for a note which one."""
-
-    kind: str
-    """"status", "note", "heard", "paused", "resumed", "servo", "say", "stopped" or "done"."""
-    time: float
-    message: str
-    index: int = -1
-    total: int = 0
-    note: str = ""
-    bar: int = -1
-    side: Side | None = None
-    check: NoteCheck | None = None
-
-
-Progress = Callable[[PlayEvent], None]
-
-
-@dataclass(frozen=True)
-class Perception:
-    found: bool
-    T_torso_instrument: np.ndarray | None
-    in_region: bool
-    message: str
-    detection: Detection | None = None
-
-
-@dataclass
-class NotePlayed:
-    """One planned strike as played."""
-
-    planned: PlannedStrike
-    index: int
-    onset: float
-    """When the beater was to touch the bar, robot clock."""
-    started: float = math.nan
-    """When its strike motion was started, robot clock."""
-    check: NoteCheck | None = None
-
-
-@dataclass
-class PerformanceReport:
-    title: str
-    tempo: float
-    notes: list[NotePlayed] = field(default_factory=list)
-    planned: int = 0
-    completed: bool = False
-    stopped: bool = False
-    stop_requested_at: float = math.nan
-    stopped_at: float = math.nan
-    """Robot time the arms were frozen after a stop request."""
-    pauses: int = 0
-    reservos: int = 0
-    messages: list[str] = field(default_factory=list)
-    heard: dict[str, int] = field(default_factory=lambda: {h.value: 0 for h in Heard})
-
-    @property
-    def played(self) -> int:
-        return sum(1 for n in self.notes if not math.isnan(n.started))
-
-
-class PerformanceStopped(Exception):
-    """Raised inside the performer when a stop was requested; play() catches it."""
-
-
-class _Pause(Exception):
-    def __init__(self, why: str, reservo: Sequence[Side] = ()) -> None:
-        super().__init__(why)
-        self.why = why
-        self.reservo = tuple(reservo)
-
-
-@dataclass(frozen=True)
-class _Action:
-    """Something to start at a robot time: a move between bars, a strike (or a chord), a listen."""
-
-    time: float
-    kind: str
-    """"move", "strike" or "listen"."""
-    sides: tuple[Side, ...]
-    notes: tuple[int, ...] = ()
-    """Indices into the plan."""
-    names: tuple[str, ...] = ()
-    times: np.ndarray | None = None
-    angles: np.ndarray | None = None
-
-
-class _Timing:
-    """The player's ArmTiming from the corrected targets, with each strike's contact delay as the real arm
-    will have it (the head waits `lower_by` below the hover point, so it meets the bar a little early)."""
-
-    def __init__(self, targets: Sequence[BarTarget], contact: Mapping[tuple[Side, int], float],
-                 heads: Mapping[Side, Head], bars: Sequence[BarSurface], config: MoveConfig) -> None:
-        self._base = TargetTiming(tuple(targets), speed_fraction=config.speed_fraction)
-        self._targets = tuple(targets)
-        self._contact = contact
-        self.heads = heads
-        self._bars = tuple(bars)
-        self._config = config
-        self._moves: dict[tuple[Side, int, int], BarMove] = {}
-        self.settle = self._base.settle
-
-    def contact_delay(self, side: Side, bar: int) -> float:
-        return self._contact[(side, bar)]
-
-    def strike_duration(self, side: Side, bar: int) -> float:
-        return self._base.strike_duration(side, bar)
-
-    def move(self, side: Side, start: int, goal: int) -> BarMove:
-        """The move between two bars' hover postures, shaped to clear the bars in between (bar_move)."""
-        key = (side, start, goal)
-        if key not in self._moves:
-            over = self._bars[min(start, goal):max(start, goal) + 1]
-            self._moves[key] = plan_bar_move(side, self.heads[side], self._targets[start].q(side),
-                                             self._targets[goal].q(side), over, self._targets[goal].normal,
-                                             self._config)
-        return self._moves[key]
-
-    def move_time(self, side: Side, start: int, goal: int) -> float:
-        """Until the lagging arm is near enough over the goal bar to strike (0 for the same bar)."""
-        return 0.0 if start == goal else self.move(side, start, goal).arrival
-
-
-def expected_contact(target: BarTarget, side: Side, estimate: ArmEstimate) -> float:
-    """When (s after its start) the strike of `side` at `target` meets the bar, for the arm as `estimate`
-    has it (no lowering margin): the wrist follows its command through the strike's servo model."""
-    strike = target.strike(side)
-    t = np.arange(0.0, strike.duration, 5e-4)
-    command = strike.at(t)
-    wrist = DEFAULT_STRIKE.servo.respond(t, command[:, 4])
-    heights = np.empty(len(t))
-    for k in range(len(t)):
-        q = command[k].copy()
-        q[4] = wrist[k]
-        heights[k] = float(target.normal @ (estimate.head(q) - target.surface)) - nm.BEATER_HEAD_RADIUS
-    below = np.nonzero(heights <= 0.0)[0]
-    if len(below) == 0 or below[0] == 0:
-        return strike.contact_time
-    k = int(below[0])
-    share = heights[k - 1] / (heights[k - 1] - heights[k])
-    return float(t[k - 1] + share * (t[k] - t[k - 1]))
 
 
 class Performer:
@@ -501,14 +277,14 @@ class Performer:
         allowed = {s: set(playable_bars(s, n, self.config.servo.beyond_middle)) for s in SIDES}
         return {t.index: tuple(s for s in t.sides if t.index in allowed[s]) or tuple(t.sides) for t in targets}
 
-    def _timing(self, targets: Sequence[BarTarget]) -> _Timing:
+    def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
         contact: dict[tuple[Side, int], float] = {}
         for target in targets:
             for side in target.sides:
                 estimate = (self.estimates.get(side) if self.servo_enabled else None) or ArmEstimate(side)
                 contact[(side, target.index)] = expected_contact(target, side, estimate)
         heads = {s: ((self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s)).head for s in SIDES}
-        return _Timing(targets, contact, heads, self._bar_surfaces(), self.config.moves)
+        return PlayTiming(targets, contact, heads, self._bar_surfaces(), self.config.moves)
 
     def _bar_surfaces(self) -> list[BarSurface]:
         """The bars' tops where the instrument was perceived, as moves must clear them."""
@@ -584,7 +360,7 @@ class Performer:
             while index < len(plan):
                 try:
                     index = self._play_from(plan, index, targets, timing, report, misses)
-                except _Pause as pause:
+                except Pause as pause:
                     report.pauses += 1
                     self._tell("paused", pause.why)
                     index = self._next_unplayed(report)
@@ -610,38 +386,38 @@ class Performer:
                 return note.index
         return len(report.notes)
 
-    def _schedule(self, plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTarget], timing: _Timing,
-                  t0: float) -> list[_Action]:
+    def _schedule(self, plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTarget], timing: PlayTiming,
+                  t0: float) -> list[Action]:
         """Robot-time actions for plan[start:], beat 0 of that part at robot time `t0`."""
         part = list(plan[start:])
         base = part[0].time
-        shifted = [_shift(p, -base) for p in part]
+        shifted = [shift(p, -base) for p in part]
         steps = arm_steps(shifted, timing)
-        actions: list[_Action] = []
+        actions: list[Action] = []
         listen_after = self.config.listening.listen_after
         for side, arm in steps.items():
             for step in arm:
-                index = start + _position(shifted, step.strike)
+                index = start + position(shifted, step.strike)
                 target = targets[step.strike.bar]
                 if step.previous_bar is not None and step.previous_bar != step.strike.bar:
                     move = timing.move(side, step.previous_bar, step.strike.bar)
-                    actions.append(_Action(t0 + step.free_at, "move", (side,), (), arm_joint_names(side),
+                    actions.append(Action(t0 + step.free_at, "move", (side,), (), arm_joint_names(side),
                                            move.times, move.angles))
                 strike = target.strike(side)
-                actions.append(_Action(t0 + step.strike_at, "strike", (side,), (index,), strike.joint_names,
+                actions.append(Action(t0 + step.strike_at, "strike", (side,), (index,), strike.joint_names,
                                        strike.times, strike.angles))
-                actions.append(_Action(t0 + step.strike.time + listen_after, "listen", (side,), (index,)))
+                actions.append(Action(t0 + step.strike.time + listen_after, "listen", (side,), (index,)))
         actions.sort(key=lambda a: (a.time, {"move": 0, "strike": 1, "listen": 2}[a.kind]))
-        return _merge_chords(actions, targets, plan)
+        return merge_chords(actions, targets, plan)
 
-    def _play_from(self, plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTarget], timing: _Timing,
+    def _play_from(self, plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTarget], timing: PlayTiming,
                    report: PerformanceReport, misses: dict[tuple[Side, int], int]) -> int:
-        """Play plan[start:]; returns len(plan) when done. Raises _Pause to pause."""
+        """Play plan[start:]; returns len(plan) when done. Raises Pause to pause."""
         cfg = self.config
         part = plan[start:]
         goals = {side: targets[bar].q(side) for side, bar in first_bars(part).items()}
         self._settle(self._travel(goals, timing.heads, cfg.move_speed, minimum=0.3))
-        t0 = self.robot.time() + cfg.start_gap + lead_in([_shift(p, -part[0].time) for p in part], timing)
+        t0 = self.robot.time() + cfg.start_gap + lead_in([shift(p, -part[0].time) for p in part], timing)
         actions = self._schedule(plan, start, targets, timing, t0)
         for note in report.notes[start:]:
             note.onset = t0 + note.planned.time - part[0].time
@@ -656,7 +432,7 @@ class Performer:
                 moved = self._watch()
                 suspicious = suspicious + 1 if moved else 0
                 if suspicious >= 2:
-                    raise _Pause("the instrument moved: I stop to look where it is now")
+                    raise Pause("the instrument moved: I stop to look where it is now")
             self._wait_until(action.time - latency)  # a real robot starts moving this long after the call
             if action.kind == "listen":
                 self._listen(action, plan, report, misses, actions[k + 1:])
@@ -682,8 +458,8 @@ class Performer:
         turn = abs(planar_yaw(T) - planar_yaw(self.T_torso_instrument))
         return shift > self.config.moved_distance or turn > self.config.moved_yaw
 
-    def _listen(self, action: _Action, plan: Sequence[PlannedStrike], report: PerformanceReport,
-                misses: dict[tuple[Side, int], int], upcoming: Sequence[_Action]) -> None:
+    def _listen(self, action: Action, plan: Sequence[PlannedStrike], report: PerformanceReport,
+                misses: dict[tuple[Side, int], int], upcoming: Sequence[Action]) -> None:
         if self.ear is None or not self.config.listen:
             return
         cfg = self.config.listening
@@ -715,10 +491,10 @@ class Performer:
                 misses[key] = 0
                 again.append(plan[j].side)
         if again:
-            raise _Pause(f"I missed {p.note} twice: I check my aim with the "
+            raise Pause(f"I missed {p.note} twice: I check my aim with the "
                          f"{' and '.join(s.value for s in again)} beater", reservo=again)
 
-    def _recover(self, pause: _Pause, report: PerformanceReport) -> tuple[tuple[BarTarget, ...], _Timing] | None:
+    def _recover(self, pause: Pause, report: PerformanceReport) -> tuple[tuple[BarTarget, ...], PlayTiming] | None:
         """After a pause: arms up, find the instrument again (waiting for it to be put back if needed),
         check or redo the servo, and re-target the bars."""
         self.robot.wait_until(self.robot.time() + 0.1)  # let a strike in flight finish
@@ -786,46 +562,4 @@ class Performer:
         return text
 
 
-def _shift(p: PlannedStrike, dt: float) -> PlannedStrike:
-    from dataclasses import replace
-
-    return replace(p, time=p.time + dt)
-
-
-def _position(part: Sequence[PlannedStrike], strike: PlannedStrike) -> int:
-    for i, p in enumerate(part):
-        if p is strike or p == strike:
-            return i
-    raise ValueError("strike not in the plan")
-
-
-def _merge_chords(actions: list[_Action], targets: Sequence[BarTarget], plan: Sequence[PlannedStrike]
-                  ) -> list[_Action]:
-    """Two strikes of a chord (both arms, one event) become one trajectory, each arm's blow offset so that
-    both meet their bars at the planned onset."""
-    out: list[_Action] = []
-    used: set[int] = set()
-    for k, a in enumerate(actions):
-        if k in used:
-            continue
-        if a.kind != "strike" or not plan[a.notes[0]].chord:
-            out.append(a)
-            continue
-        partner = next((j for j, b in enumerate(actions) if j != k and j not in used and b.kind == "strike"
-                        and b.sides != a.sides and plan[b.notes[0]].event == plan[a.notes[0]].event), None)
-        if partner is None:
-            out.append(a)
-            continue
-        b = actions[partner]
-        used.add(partner)
-        first = min(a.time, b.time)
-        pa, pb = plan[a.notes[0]], plan[b.notes[0]]
-        sa, sb = targets[pa.bar].strike(pa.side), targets[pb.bar].strike(pb.side)
-        names, times, angles = merge_strikes([(sa, a.time - first), (sb, b.time - first)])
-        out.append(_Action(first, "strike", (pa.side, pb.side), (a.notes[0], b.notes[0]), names, times, angles))
-    out.sort(key=lambda x: (x.time, {"move": 0, "strike": 1, "listen": 2}[x.kind]))
-    return out
-
-
-__all__ = ["DEFAULT_PLAY", "Ear", "NotePlayed", "Perception", "PerformanceReport", "PerformanceStopped",
-           "Performer", "PlayConfig", "PlayEvent", "Progress", "expected_contact"]
+__all__ = ["Performer"]

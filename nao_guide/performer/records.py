@@ -1,0 +1,152 @@
+"""What the performer is configured with and what it reports: the play settings, its events and the
+performance report."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from nao_guide.core.kinematics.bar_move import DEFAULT_MOVE, MoveConfig
+from nao_guide.core.listening import DEFAULT_LISTENING, Heard, ListeningConfig, NoteCheck
+from nao_guide.core.nao_model import Side
+from nao_guide.core.player import PlannedStrike
+from nao_guide.core.servo import DEFAULT_SERVO, ServoConfig
+from nao_guide.core.vision.beater import OURS as BEATER_OURS
+from nao_guide.core.vision.beater import BeaterDetectorConfig
+from nao_guide.core.vision.detector import Detection
+
+
+class Ear(Protocol):
+    """A microphone: samples of the robot-clock interval [start, end) and their rate."""
+
+    def listen(self, start: float, end: float) -> tuple[np.ndarray, int]: ...
+
+
+@dataclass(frozen=True)
+class PlayConfig:
+    """How the performer plays. Seconds, metres, radians."""
+
+    hover_height: float = 0.025
+    """Beater-head centre above a bar between strikes. The servo works at the instrument's hover height (the
+    thesis' 2 cm); playing waits 5 mm higher, which widens the heights a strike forgives: measured in the
+    simulation, a head from 12 mm low to 1 mm high still strikes cleanly from 25 mm, from 6 mm low to 1 mm
+    high from 20 mm."""
+    lower_by: float = 0.0055
+    """The head waits this much below `hover_height` (the middle of that window): a strike that falls short
+    is a missed note, one a few millimetres deeper only sounds louder."""
+    settle: float = 0.12
+    """After a servo move, at least this long before a frame is taken..."""
+    settle_max: float = 1.0
+    """... and until the encoders stop moving (the joints creep to their command for a while after a
+    move: a frame taken too early sees the head where it will not stay), at most this long."""
+    settle_rate: float = math.radians(0.05)
+    """Encoders moving less than this (rad) from one poll to the next count as still."""
+    servo_move_speed: float = 0.3
+    """Share of the joints' top speed for servo moves (slow: the head must not swing onto the bars)."""
+    move_speed: float = 0.6
+    """Share of the joints' top speed for moves into place before playing (planned like the moves between
+    bars: from the servo's last bar to the song's first, a plain move dragged the head across the bars)."""
+    moves: MoveConfig = DEFAULT_MOVE
+    """Moves between bars while playing: lifted and timed so the lagging arm clears the bars in between."""
+    start_gap: float = 0.4
+    """From the arms reaching their first bars to the first strike."""
+    poll: float = 0.02
+    """Longest wait between checks for a stop request (robot time)."""
+    watch: bool = True
+    watch_interval: float = 0.8
+    """Look at the instrument at most this often while playing..."""
+    look_cost: float = 0.08
+    """... and only in a gap one and a half times this long before the next strike or move (grown to the
+    longest a look has really taken, servo looks included)."""
+    moved_distance: float = 0.004
+    """The instrument moved when its centre is this far from where the bars were targeted..."""
+    moved_yaw: float = math.radians(1.5)
+    """... or turned this much."""
+    wait_for_instrument: float = 60.0
+    """How long to wait for a person to put the instrument back before giving up."""
+    perceive_frames: int = 6
+    """Frames tried to find the instrument before giving up."""
+    listen: bool = True
+    """Check notes by ear when there is an ear."""
+    misses_to_reservo: int = 2
+    """Missed or wrong notes on the same bar that make the robot re-servo that arm."""
+    servo: ServoConfig = DEFAULT_SERVO
+    beater: BeaterDetectorConfig = BEATER_OURS
+    listening: ListeningConfig = DEFAULT_LISTENING
+
+
+DEFAULT_PLAY = PlayConfig()
+
+
+@dataclass(frozen=True)
+class PlayEvent:
+    """One thing worth telling: what happened, when (robot clock), and for a note which one."""
+
+    kind: str
+    """"status", "note", "heard", "paused", "resumed", "servo", "say", "stopped" or "done"."""
+    time: float
+    message: str
+    index: int = -1
+    total: int = 0
+    note: str = ""
+    bar: int = -1
+    side: Side | None = None
+    check: NoteCheck | None = None
+
+
+Progress = Callable[[PlayEvent], None]
+
+
+@dataclass(frozen=True)
+class Perception:
+    found: bool
+    T_torso_instrument: np.ndarray | None
+    in_region: bool
+    message: str
+    detection: Detection | None = None
+
+
+@dataclass
+class NotePlayed:
+    """One planned strike as played."""
+
+    planned: PlannedStrike
+    index: int
+    onset: float
+    """When the beater was to touch the bar, robot clock."""
+    started: float = math.nan
+    """When its strike motion was started, robot clock."""
+    check: NoteCheck | None = None
+
+
+@dataclass
+class PerformanceReport:
+    title: str
+    tempo: float
+    notes: list[NotePlayed] = field(default_factory=list)
+    planned: int = 0
+    completed: bool = False
+    stopped: bool = False
+    stop_requested_at: float = math.nan
+    stopped_at: float = math.nan
+    """Robot time the arms were frozen after a stop request."""
+    pauses: int = 0
+    reservos: int = 0
+    messages: list[str] = field(default_factory=list)
+    heard: dict[str, int] = field(default_factory=lambda: {h.value: 0 for h in Heard})
+
+    @property
+    def played(self) -> int:
+        return sum(1 for n in self.notes if not math.isnan(n.started))
+
+
+class PerformanceStopped(Exception):
+    """Raised inside the performer when a stop was requested; play() catches it."""
+
+
+__all__ = ["DEFAULT_PLAY", "Ear", "NotePlayed", "Perception", "PerformanceReport", "PerformanceStopped",
+           "PlayConfig", "PlayEvent", "Progress"]

@@ -1,0 +1,139 @@
+"""The performer's plan in robot time: actions (moves, strikes, listens), the timing the player plans with
+(strike contact from the servo estimate, moves planned through the arm's servo models), chords merged."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from nao_guide.core import nao_model as nm
+from nao_guide.core.kinematics import DEFAULT_STRIKE, BarTarget, merge_strikes
+from nao_guide.core.kinematics.bar_move import BarMove, BarSurface, Head, MoveConfig, plan_bar_move
+from nao_guide.core.nao_model import Side
+from nao_guide.core.player import PlannedStrike, TargetTiming
+from nao_guide.core.servo import ArmEstimate
+
+
+class Pause(Exception):
+    """Raised while playing to pause the song: why (said and logged), and the arms to re-servo."""
+
+    def __init__(self, why: str, reservo: Sequence[Side] = ()) -> None:
+        super().__init__(why)
+        self.why = why
+        self.reservo = tuple(reservo)
+
+
+@dataclass(frozen=True)
+class Action:
+    """Something to start at a robot time: a move between bars, a strike (or a chord), a listen."""
+
+    time: float
+    kind: str
+    """"move", "strike" or "listen"."""
+    sides: tuple[Side, ...]
+    notes: tuple[int, ...] = ()
+    """Indices into the plan."""
+    names: tuple[str, ...] = ()
+    times: np.ndarray | None = None
+    angles: np.ndarray | None = None
+
+
+class PlayTiming:
+    """The player's ArmTiming from the corrected targets, with each strike's contact delay as the real arm
+    will have it (the head waits `lower_by` below the hover point, so it meets the bar a little early)."""
+
+    def __init__(self, targets: Sequence[BarTarget], contact: Mapping[tuple[Side, int], float],
+                 heads: Mapping[Side, Head], bars: Sequence[BarSurface], config: MoveConfig) -> None:
+        self._base = TargetTiming(tuple(targets), speed_fraction=config.speed_fraction)
+        self._targets = tuple(targets)
+        self._contact = contact
+        self.heads = heads
+        self._bars = tuple(bars)
+        self._config = config
+        self._moves: dict[tuple[Side, int, int], BarMove] = {}
+        self.settle = self._base.settle
+
+    def contact_delay(self, side: Side, bar: int) -> float:
+        return self._contact[(side, bar)]
+
+    def strike_duration(self, side: Side, bar: int) -> float:
+        return self._base.strike_duration(side, bar)
+
+    def move(self, side: Side, start: int, goal: int) -> BarMove:
+        """The move between two bars' hover postures, shaped to clear the bars in between (bar_move)."""
+        key = (side, start, goal)
+        if key not in self._moves:
+            over = self._bars[min(start, goal):max(start, goal) + 1]
+            self._moves[key] = plan_bar_move(side, self.heads[side], self._targets[start].q(side),
+                                             self._targets[goal].q(side), over, self._targets[goal].normal,
+                                             self._config)
+        return self._moves[key]
+
+    def move_time(self, side: Side, start: int, goal: int) -> float:
+        """Until the lagging arm is near enough over the goal bar to strike (0 for the same bar)."""
+        return 0.0 if start == goal else self.move(side, start, goal).arrival
+
+
+def expected_contact(target: BarTarget, side: Side, estimate: ArmEstimate) -> float:
+    """When (s after its start) the strike of `side` at `target` meets the bar, for the arm as `estimate`
+    has it (no lowering margin): the wrist follows its command through the strike's servo model."""
+    strike = target.strike(side)
+    t = np.arange(0.0, strike.duration, 5e-4)
+    command = strike.at(t)
+    wrist = DEFAULT_STRIKE.servo.respond(t, command[:, 4])
+    heights = np.empty(len(t))
+    for k in range(len(t)):
+        q = command[k].copy()
+        q[4] = wrist[k]
+        heights[k] = float(target.normal @ (estimate.head(q) - target.surface)) - nm.BEATER_HEAD_RADIUS
+    below = np.nonzero(heights <= 0.0)[0]
+    if len(below) == 0 or below[0] == 0:
+        return strike.contact_time
+    k = int(below[0])
+    share = heights[k - 1] / (heights[k - 1] - heights[k])
+    return float(t[k - 1] + share * (t[k] - t[k - 1]))
+
+
+def shift(p: PlannedStrike, dt: float) -> PlannedStrike:
+
+    return replace(p, time=p.time + dt)
+
+
+def position(part: Sequence[PlannedStrike], strike: PlannedStrike) -> int:
+    for i, p in enumerate(part):
+        if p is strike or p == strike:
+            return i
+    raise ValueError("strike not in the plan")
+
+
+def merge_chords(actions: list[Action], targets: Sequence[BarTarget], plan: Sequence[PlannedStrike]
+                  ) -> list[Action]:
+    """Two strikes of a chord (both arms, one event) become one trajectory, each arm's blow offset so that
+    both meet their bars at the planned onset."""
+    out: list[Action] = []
+    used: set[int] = set()
+    for k, a in enumerate(actions):
+        if k in used:
+            continue
+        if a.kind != "strike" or not plan[a.notes[0]].chord:
+            out.append(a)
+            continue
+        partner = next((j for j, b in enumerate(actions) if j != k and j not in used and b.kind == "strike"
+                        and b.sides != a.sides and plan[b.notes[0]].event == plan[a.notes[0]].event), None)
+        if partner is None:
+            out.append(a)
+            continue
+        b = actions[partner]
+        used.add(partner)
+        first = min(a.time, b.time)
+        pa, pb = plan[a.notes[0]], plan[b.notes[0]]
+        sa, sb = targets[pa.bar].strike(pa.side), targets[pb.bar].strike(pb.side)
+        names, times, angles = merge_strikes([(sa, a.time - first), (sb, b.time - first)])
+        out.append(Action(first, "strike", (pa.side, pb.side), (a.notes[0], b.notes[0]), names, times, angles))
+    out.sort(key=lambda x: (x.time, {"move": 0, "strike": 1, "listen": 2}[x.kind]))
+    return out
+
+
+__all__ = ["Action", "Pause", "PlayTiming", "expected_contact", "merge_chords", "position", "shift"]
