@@ -132,6 +132,10 @@ _FIXED: dict[str, dict[str, str]] = {
                    "for help.",
         "give_up_touch": "Nobody touched my head, so I stop here. Please ask a member of staff to start me "
                          "again.",
+        "table_high": "The table is too high for me to play the metallophone on it. Please ask a member of staff "
+                      "for a lower table.",
+        "table_low": "The table is too low for me to play the metallophone on it. Please ask a member of staff "
+                     "for a higher table.",
         "press_head": "Now please touch the top of my head to go on.",
         "press_head_again": "Please touch the top of my head when you are ready.",
         "beater_request.left": "Please put a beater in my left hand, with the yellow line at my middle finger, "
@@ -182,6 +186,10 @@ _FIXED: dict[str, dict[str, str]] = {
                    "om hulp.",
         "give_up_touch": "Niemand heeft mijn hoofd aangeraakt, dus ik stop hier. Vraag een medewerker om mij "
                          "opnieuw te starten.",
+        "table_high": "De tafel is te hoog om er de metallofoon op te bespelen. Vraag een medewerker om een "
+                      "lagere tafel.",
+        "table_low": "De tafel is te laag om er de metallofoon op te bespelen. Vraag een medewerker om een "
+                     "hogere tafel.",
         "press_head": "Raak nu de bovenkant van mijn hoofd aan om verder te gaan.",
         "press_head_again": "Raak de bovenkant van mijn hoofd aan als je klaar bent.",
         "beater_request.left": "Leg een stokje in mijn linkerhand, met de gele streep bij mijn middelvinger, en "

@@ -142,8 +142,9 @@ class FakeDetector:
 
 
 def _world(seed: int, visitor: VisitorConfig | None = None, config: GuideConfig | None = None,
-           with_visitor: bool = True) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
-    scenario = with_overrides(default_scenario(), seed=seed, instrument__mode="visitor", beaters__in_hands=False)
+           with_visitor: bool = True, **overrides: object) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
+    scenario = with_overrides(default_scenario(), seed=seed, instrument__mode="visitor", beaters__in_hands=False,
+                              **overrides)
     sim = FakeSim(scenario)
     robot = FakeRobot(sim)
     events: list[GuideEvent] = []
@@ -222,6 +223,17 @@ def test_nobody_there_reminds_now_and_then_and_gives_up_politely() -> None:
     gaps = np.diff([s.time for s in reminders])
     assert np.all(gaps >= cfg.repeat_after)
     assert said[-1].key == "give_up" and guide.result.reason
+
+
+@pytest.mark.parametrize(("height", "words"), [(0.03, "table_high"), (-0.03, "table_low")])
+def test_a_table_of_the_wrong_height_is_said_to_be_so_and_staff_asked(height: float, words: str) -> None:
+    """The visitor slides it right, but the table is 3 cm off: the robot says the table is the problem
+    (and asks for staff) instead of calling the position good and failing to play."""
+    guide, _robot, _sim, events = _world(0, instrument__height=height)
+    assert not guide.place()
+    keys = [s.key for s in _said(events)]
+    assert keys[-1] == words and "good" not in keys
+    assert not guide.result.placed and "3 cm too" in guide.result.reason
 
 
 def test_no_touch_on_the_head_ends_with_words_that_say_so() -> None:

@@ -114,3 +114,17 @@ def test_one_axis_at_a_time_without_flip_flopping() -> None:
     # half-way there, and the turn got a little worse: still the sideways move, not the turn
     again = advisor.advise(_pose(0.30, 0.02, math.radians(14)))
     assert again.kind is AdviceKind.RIGHT and again.amount == 2.0
+
+
+@given(st.floats(ACCEPTED.height_tolerance + 0.002, 0.04), st.booleans(),
+       st.floats(ACCEPTED.x_min - 0.05, ACCEPTED.x_max + 0.05), st.floats(-0.06, 0.06))
+@settings(max_examples=60, deadline=None)
+def test_a_table_of_the_wrong_height_is_said_so_wherever_it_stands(off: float, high: bool, x: float,
+                                                                   y: float) -> None:
+    """No slide or turn fixes bars too high or too low for the arms: that is the advice, never "good"."""
+    z = ACCEPTED.nominal_height + (off if high else -off)
+    advice = Advisor().advise(instrument_pose(x, y, z, 0.0))
+    assert advice.kind is (AdviceKind.TABLE_HIGH if high else AdviceKind.TABLE_LOW)
+    assert advice.amount >= 1.0  # centimetres, rounded as people measure
+    inside = ACCEPTED.nominal_height + (1 if high else -1) * 0.9 * ACCEPTED.height_tolerance
+    assert Advisor().advise(instrument_pose(ACCEPTED.nominal_x, 0.0, inside, 0.0)).kind is AdviceKind.GOOD

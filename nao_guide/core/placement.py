@@ -86,6 +86,10 @@ class AdviceKind(StrEnum):
     """Turn it anticlockwise seen from above (yaw increases)."""
     GOOD = "good"
     """In the region: stop moving it."""
+    TABLE_HIGH = "table_high"
+    """The bars are higher than the arms can play, wherever it is slid: the table must be lower."""
+    TABLE_LOW = "table_low"
+    """The bars are lower than the arms can play: the table must be higher."""
 
 
 MOVES = (AdviceKind.CLOSER, AdviceKind.FARTHER, AdviceKind.LEFT, AdviceKind.RIGHT)
@@ -212,6 +216,12 @@ class Advisor:
             self.good = False
             self.axis = None
             return Advice(AdviceKind.NOT_SEEN)
+        height = float(T_torso_instrument[2, 3]) - self.region.nominal_height
+        if not rough and abs(height) > self.region.height_tolerance:  # sliding it will not help
+            self.good = False
+            self.axis = None
+            return Advice(AdviceKind.TABLE_HIGH if height > 0 else AdviceKind.TABLE_LOW,
+                          _round_cm(abs(height), self.config.coarse_step_cm))
         err = self.errors(T_torso_instrument)
         if self.good and not rough and self.region.contains(T_torso_instrument):
             return Advice(AdviceKind.GOOD)

@@ -237,6 +237,7 @@ class Guide:
         good_at = math.nan
         restarts = 0
         good_looks = 0
+        table_looks = 0
         next_look = self._now()
         while True:
             self._wait_until(next_look)
@@ -250,6 +251,14 @@ class Guide:
             rough = not det.found and pose is not None
             advice = self.advisor.advise(pose, rough)
             self._emit(self._preview(frame, det, pose, advice))
+            if advice.kind in (AdviceKind.TABLE_HIGH, AdviceKind.TABLE_LOW):
+                table_looks += 1  # seen so on a few looks in a row: nothing the visitor can slide fixes it
+                if table_looks >= cfg.good_looks:
+                    return self._give_up_placement(f"the table is {advice.amount:g} cm too "
+                                                   f"{'high' if advice.kind is AdviceKind.TABLE_HIGH else 'low'}",
+                                                   advice.kind.value)
+                continue
+            table_looks = 0
             if advice.kind is AdviceKind.GOOD:
                 good_looks += 1
                 if pacing.last is None or pacing.last.kind is not AdviceKind.GOOD:
