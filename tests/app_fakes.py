@@ -162,8 +162,9 @@ class FakeConnector:
                        new_guide=new_guide)
 
 
-def make_app(tmp: Path, connector: FakeConnector | None = None) -> NaoGuideApp:
-    config = AppConfig(songs_dir=tmp / "songs", draft_path=tmp / "draft.json", audio=False, output_dir=tmp)
+def make_app(tmp: Path, connector: FakeConnector | None = None, lang: str = "en") -> NaoGuideApp:
+    config = AppConfig(songs_dir=tmp / "songs", draft_path=tmp / "draft.json", audio=False, output_dir=tmp,
+                       lang=lang)
     return NaoGuideApp(config, connector=connector or FakeConnector())
 
 

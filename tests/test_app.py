@@ -174,6 +174,18 @@ def test_help_opens_and_closes(tmp_path: Path) -> None:
     asyncio.run(run())
 
 
+def test_the_help_is_in_the_session_s_language(tmp_path: Path) -> None:
+    async def run() -> None:
+        app = make_app(tmp_path, lang="nl")
+        async with app.run_test(size=SIZE) as pilot:
+            await pilot.press("f1")
+            assert isinstance(app.screen, HelpScreen)
+            text = screen_text(app)
+            assert "stop de robot" in text and "stop the robot" not in text
+
+    asyncio.run(run())
+
+
 def test_the_command_palette_has_the_guides_commands(tmp_path: Path) -> None:
     async def run() -> None:
         app = make_app(tmp_path)

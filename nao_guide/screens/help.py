@@ -12,7 +12,7 @@ from textual.widgets import Footer, Markdown
 
 from nao_guide.screens import keys
 
-HELP = """\
+HELP_EN = """\
 # How it goes
 
 1. **Put the metallophone in front of the robot.** It tells you how to move it: closer, farther, to its left
@@ -45,13 +45,51 @@ Type the song's title and your first name at the top (Tab moves between them). Y
 even if the computer is switched off: it is there again next time.
 """
 
+HELP_NL = """\
+# Zo gaat het
+
+1. **Zet de metallofoon voor de robot.** Hij zegt hoe je hem moet verschuiven: dichterbij, verder weg, naar zijn
+   linker- of rechterkant, of draaien. Het camerabeeld toont een **groen kruis** waar hij het midden van het
+   instrument wil hebben en een **blauw kruis** waar hij het ziet; de pijl wijst de volgende beweging. Als hij
+   *goed* zegt, raak dan zijn hoofd aan (of druk op **Enter**).
+2. **Geef hem de stokjes**, een voor een, als hij erom vraagt en zijn hand opent; raak zijn hoofd aan (of **Enter**).
+3. **Hij controleert hoe hij mikt**: hij kijkt naar de koppen van de stokjes (gele cirkels) en verbetert zijn armen.
+4. **Kies een liedje** en druk op **Enter**. De staven op het scherm lichten op als hij ze speelt.
+
+# Toetsen
+
+| toets | wat hij doet |
+|---|---|
+| **Esc** | **stop de robot**: zijn armen gaan meteen naar een veilige houding (op elk scherm) |
+| Enter | verder (hetzelfde als het hoofd van de robot aanraken) |
+| ← → ↑ ↓, [ ] | in de simulatie: de metallofoon verschuiven en draaien, zoals een bezoeker dat zou doen |
+| F2 | de liedjesmaker voor kinderen |
+| F1 | deze hulp |
+| Ctrl+P | alle opdrachten |
+| Ctrl+R | opnieuw beginnen bij het neerzetten van de metallofoon |
+| Ctrl+Q | afsluiten (de robot gaat eerst rusten) |
+
+# De liedjesmaker
+
+Druk op de gekleurde staven (of de toetsen **1** tot en met **9**, **0**, **-** en **=**) om noten toe te voegen;
+**Spatie** voegt een rust toe; **↑ ↓** maken de laatste noot langer of korter; **Backspace** haalt hem weg; **← →**
+verplaatsen de gele cursor. **L** laat het liedje horen, **R** laat de robot het spelen, **Ctrl+Z** maakt ongedaan,
+**Ctrl+S** bewaart het bij je liedjes. Typ bovenaan de titel van het liedje en je voornaam (Tab gaat van het een
+naar het ander). Je liedje wordt steeds bewaard, ook als de computer uitgaat: de volgende keer is het er weer.
+(De woorden in de liedjesmaker zelf zijn nog Engels.)
+"""
+
+HELP = {"en": HELP_EN, "nl": HELP_NL}
+"""The help in each language of `--lang`."""
+
 
 class HelpScreen(Screen[None]):
     BINDINGS: ClassVar[list[BindingType]] = keys.HELP
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="help"):
-            yield Markdown(HELP)
+            config = getattr(self.app, "config", None)
+            yield Markdown(HELP.get(getattr(config, "lang", "en"), HELP_EN))
         yield Footer()
 
     def action_close(self) -> None:

@@ -1,5 +1,6 @@
 """The screens' own words for museum staff, in English and Dutch (`--lang`); what the robot says comes from
-nao_guide/prompts.py. The song editor and the help are in English for now."""
+nao_guide/prompts.py. The help has its own text per language (screens/help.py); the song editor is in English
+for now."""
 
 from __future__ import annotations
 
