@@ -278,13 +278,12 @@ class Performer:
         return {t.index: tuple(s for s in t.sides if t.index in allowed[s]) or tuple(t.sides) for t in targets}
 
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
-        contact: dict[tuple[Side, int], float] = {}
-        for target in targets:
-            for side in target.sides:
-                estimate = (self.estimates.get(side) if self.servo_enabled else None) or ArmEstimate(side)
-                contact[(side, target.index)] = expected_contact(target, side, estimate)
-        heads = {s: ((self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s)).head for s in SIDES}
-        return PlayTiming(targets, contact, heads, self._bar_surfaces(), self.config.moves)
+        # Each arm as it plays: the servo's estimate, or the model as it is (without servoing).
+        arms = {s: (self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s) for s in SIDES}
+        contact = {(side, target.index): expected_contact(target, side, arms[side])
+                   for target in targets for side in target.sides}
+        return PlayTiming(targets, contact, {s: a.head for s, a in arms.items()}, self._bar_surfaces(),
+                          self.config.moves)
 
     def _bar_surfaces(self) -> list[BarSurface]:
         """The bars' tops where the instrument was perceived, as moves must clear them."""
