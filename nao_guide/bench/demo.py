@@ -23,7 +23,7 @@ from nao_guide.bench.scenarios import PRESETS, PROFILES, GripLimits, random_grip
 from nao_guide.core.music.song import Song
 from nao_guide.core.nao_model import Side
 from nao_guide.headless import load_song, run_session, summary_lines, write_json
-from nao_guide.robot.sim.realism import Realism
+from nao_guide.robot.sim.realism import DEFAULT_REALISM, Realism
 from nao_guide.robot.sim.scenario import Scenario, default_scenario, with_overrides
 
 GRIP_MAX_MM = 15.0
@@ -36,10 +36,10 @@ SCENARIO_STREAM = 0xDE30
 """Mixed into the seed so that the random demo's draws are its own."""
 
 
-def random_scenario(index: int, seed: int, realism: Realism | None = None) -> Scenario:
+def random_scenario(index: int, seed: int, realism: Realism = DEFAULT_REALISM) -> Scenario:
     """Scenario `index` of a random run: visitor placement (seeded drop-off), one of the lighting presets,
     a v5, v6 (invented joint-error tables, not measured robots) or random robot profile, beaters handed
-    over with random grips, a little clutter; in the world of `realism` (None: the world as before)."""
+    over with random grips, a little clutter; in the world of `realism` (the lab unless told)."""
     rng = np.random.default_rng([seed, index, SCENARIO_STREAM])
     grips = random_grips(rng, GRIP_LIMITS)
     return with_overrides(
@@ -52,7 +52,7 @@ def random_scenario(index: int, seed: int, realism: Realism | None = None) -> Sc
 
 def run_random(n: int, seed: int, song: str | Song | None = None, lang: str = "en",
                progress: Callable[[str], None] | None = None, json_path: Path | str | None = None,
-               visitor_config: Any = None, realism: Realism | None = None) -> dict[str, Any]:
+               visitor_config: Any = None, realism: Realism = DEFAULT_REALISM) -> dict[str, Any]:
     """n random scenarios; the summary (also written to `json_path` after every scenario, so a long run
     can be watched and is not lost)."""
     def tell(done: int, total: int) -> None:
@@ -70,8 +70,7 @@ def run_random(n: int, seed: int, song: str | Song | None = None, lang: str = "e
         if progress is not None:
             progress(f"[{i + 1}/{n}] {s['scenario']}: " + summary_lines(s)[0].removeprefix("summary: "))
         summary = summarize_random(sessions, n, seed, the_song.title, lang)
-        if realism is not None:
-            summary["realism"] = realism
+        summary["realism"] = realism
         if json_path is not None:
             write_json(Path(json_path), summary)
     return summary

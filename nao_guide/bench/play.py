@@ -36,7 +36,7 @@ from nao_guide.core.player import TooFast, Unplayable, plan_song
 from nao_guide.core.vision.beater import HOUGH, OURS, detect_heads, sphere_features
 from nao_guide.performer import DEFAULT_PLAY, PerformanceReport, Performer, PlayConfig
 from nao_guide.robot.sim.keyframe_capture import simulated_calibration
-from nao_guide.robot.sim.realism import Realism
+from nao_guide.robot.sim.realism import DEFAULT_REALISM, Realism
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Grip, Scenario, default_scenario, with_overrides
 from nao_guide.robot.sim.scoring import Score as _Score
@@ -75,8 +75,8 @@ class Conditions:
     height_mm: float = 15.0
     thesis_servo: bool = True
     """Also play each trial with the thesis' servo (a fourth session per trial)."""
-    realism: Realism | None = None
-    """The world the trials start from: "lab", "ideal" (robot/sim/realism.py), None: the world as before."""
+    realism: Realism = DEFAULT_REALISM
+    """The world the trials start from: "lab", "ideal" or "twin" (robot/sim/realism.py)."""
 
 
 @dataclass

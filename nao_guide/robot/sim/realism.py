@@ -5,8 +5,10 @@
   contact, the soundfont instrument in a reverberant, noisy room), and a robot with calibration errors of its
   own (`profile = "random"`, drawn from the seed).
 - `"ideal"`: every effect off (no noise, blur, clutter or room noise), for debugging a single algorithm.
-- left out: the world as it was before the lab effects existed (a little camera noise and blur, clutter, a
-  perfect robot): the world the README's figures up to now were measured in.
+- `"twin"`: the world as it was before the lab effects existed (a little camera noise and blur, clutter, a
+  perfect robot): the controller's twin, whose errors are the ones its estimators fit. Tests of one algorithm
+  against its own model use it; no figure is earned in it.
+- left out: `"lab"` (DEFAULT_REALISM).
 
 A key written in the file always wins over the realism's value for it: `realism = "lab"` with
 `[camera] fps = 30` is the lab with a cabled camera. The realism is applied to the file's TOML before it is
@@ -24,8 +26,10 @@ from nao_guide.robot.sim.contacts import LAB_CONTACTS
 from nao_guide.robot.sim.lighting import LAB_LIGHTING
 from nao_guide.robot.sim.sound.settings import LAB_SOUND
 
-Realism = Literal["lab", "ideal"]
-REALISMS: tuple[Realism, ...] = ("lab", "ideal")
+Realism = Literal["lab", "ideal", "twin"]
+REALISMS: tuple[Realism, ...] = ("lab", "ideal", "twin")
+DEFAULT_REALISM: Realism = "lab"
+"""A file that does not say is the lab: the world a NAO owner's robot lives in."""
 
 LAB_PROFILE = "random"
 """A real NAO's joints are off by calibration errors of their own: drawn from the seed (robot/sim/imprecision.py)."""
@@ -44,6 +48,8 @@ def _table(mapping: Mapping[str, object]) -> dict[str, object]:
 
 def fragment(realism: Realism) -> dict[str, Any]:
     """The scenario TOML (as tomllib would read it) that `realism` stands for."""
+    if realism == "twin":
+        return {}
     if realism == "lab":
         return {
             "robot": {"profile": LAB_PROFILE, "body": _table(LAB_BODY)},
@@ -71,4 +77,4 @@ def merged(data: dict[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-__all__ = ["LAB_GENERIC_NOISE", "LAB_PROFILE", "REALISMS", "Realism", "fragment", "merged"]
+__all__ = ["DEFAULT_REALISM", "LAB_GENERIC_NOISE", "LAB_PROFILE", "REALISMS", "Realism", "fragment", "merged"]

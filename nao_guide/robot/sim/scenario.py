@@ -67,7 +67,7 @@ from nao_guide.robot.sim.lighting import (
     resolve_lighting,
 )
 from nao_guide.robot.sim.ranges import Range
-from nao_guide.robot.sim.realism import REALISMS, Realism, fragment, merged
+from nao_guide.robot.sim.realism import DEFAULT_REALISM, REALISMS, Realism, fragment, merged
 from nao_guide.robot.sim.scenario_parts import (
     CAMERA_RANGES,
     CLUTTER_MAX,
@@ -100,8 +100,9 @@ class Scenario:
     scene: Clutter = field(default_factory=Clutter)
     sound: Sound = field(default_factory=Sound)
     contacts: Contacts = field(default_factory=Contacts)
-    realism: Realism | None = None
-    """Which set of effects the file started from ("lab", "ideal"; None: the world as written)."""
+    realism: Realism = "twin"
+    """Which set of effects the world started from; a Scenario built in code without one is the twin (the
+    dataclasses' defaults), a file that does not say is the lab."""
     source: Path | None = None
     """The file it was read from (None: built in code)."""
 
@@ -119,11 +120,9 @@ class Scenario:
         return resolve_lighting(self.lighting)
 
 
-def default_scenario(realism: Realism | None = None) -> Scenario:
-    """The world with nothing set: instrument well placed, overhead light, a perfect robot; with `realism`,
-    that realism's effects (robot/sim/realism.py), as a file saying only `realism = "..."` would give."""
-    if realism is None:
-        return Scenario()
+def default_scenario(realism: Realism = DEFAULT_REALISM) -> Scenario:
+    """The world with nothing else set (instrument well placed, overhead light) and `realism`'s effects
+    (robot/sim/realism.py), as a file saying only `realism = "..."` would give: the lab unless told."""
     return scenario_from_text(f'realism = "{realism}"', name="default")
 
 
@@ -184,11 +183,8 @@ def _numbers(doc: TomlDoc, table: str, node: dict[str, Any], cls: type,
 
 def _parse(doc: TomlDoc, source: Path | None) -> Scenario:
     top = doc.table("", _TOP_KEYS)
-    realism: Realism | None = None
-    if "realism" in top:
-        realism = get_choice(doc, "", top, "realism", "", REALISMS)  # type: ignore[assignment]
-        assert realism is not None
-        doc.data = merged(doc.data, fragment(realism))  # the file's own keys win
+    realism: Realism = get_choice(doc, "", top, "realism", DEFAULT_REALISM, REALISMS)  # type: ignore[assignment]
+    doc.data = merged(doc.data, fragment(realism))  # the file's own keys win
     seed = get_int(doc, "", top, "seed", 0, 0, SEED_MAX)
     return Scenario(
         name=get_text(doc, "", top, "name", doc.path.stem),
