@@ -8,8 +8,9 @@ simulation, its ear; a Performer or a Guide is then made from these parts.
 
 The app (app/connect.py), the headless session (headless.py), `nao-guide play` and the benchmarks (bench/)
 all build their sessions here, so every one of them finds the instrument with the same detector and picks
-its camera calibration by the same rule: the one given, else the simulated camera's, else the key-frame
-set's (a real NAO).
+its camera calibration by the same rule: the one given, else in the simulation the one its simulated owner
+made with `nao-guide calibrate` in that world (never the renderer's matrix), else the key-frame set's (a
+real NAO).
 """
 
 from __future__ import annotations
@@ -65,8 +66,8 @@ class SessionSpec:
     scenario: Scenario | None = None
     """The simulated room (None: the default scenario); not used for a NAO."""
     calibration: Calibration | None = None
-    """The camera's calibration when one is given (`--calibration`); None: the simulated camera's in the
-    simulation, the key-frame set's on a NAO."""
+    """The camera's calibration when one is given (`--calibration`); None: in the simulation, the one made by
+    calibrating that simulated robot (robot/sim/self_calibration.py), on a NAO the key-frame set's."""
     prepare_views: bool = False
     """Make the detector's synthesised views at once (else the first wide search makes them)."""
 
@@ -119,9 +120,9 @@ def assemble(spec: SessionSpec, knowledge: KnowledgeSource) -> Assembly:
         if spec.calibration is not None:
             calibration = spec.calibration
         elif sim is not None:
-            from nao_guide.robot.sim.keyframe_capture import simulated_calibration
+            from nao_guide.robot.sim.self_calibration import robot_calibration
 
-            calibration = simulated_calibration(sim.scenario)  # the simulated camera, as if calibrated
+            calibration = robot_calibration(sim.scenario)  # `nao-guide calibrate` in that world, kept on disk
         else:
             calibration = known.kset.calibration
         detector = InstrumentDetector.from_set(known.kset, calibration)

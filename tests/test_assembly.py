@@ -3,13 +3,16 @@ and the robot closed again when building fails."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from nao_guide.assembly import Knowledge, SessionSpec, assemble
 from nao_guide.core.vision.calibration import nominal_calibration
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
-from nao_guide.robot.sim.scenario import default_scenario
+from nao_guide.robot.sim.camera_lens import rendered_calibration
+from nao_guide.robot.sim.scenario import default_scenario, with_overrides
+from nao_guide.robot.sim.self_calibration import robot_calibration
 
 
 @pytest.fixture(scope="module")
@@ -17,15 +20,23 @@ def knowledge() -> Knowledge:
     return Knowledge.load()
 
 
-def test_the_simulation_sees_through_its_own_camera_and_hears_with_its_ear(knowledge: Knowledge) -> None:
-    scenario = default_scenario()
+def test_the_simulation_sees_through_a_calibration_made_in_its_world_and_hears_with_its_ear(
+        knowledge: Knowledge, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    scenario = with_overrides(default_scenario(), seed=31)  # a lab robot whose camera is off the datasheet
+    truth = rendered_calibration(scenario.camera, scenario.seed)
     with assemble(SessionSpec(scenario=scenario), knowledge) as parts:
         assert parts.sim is not None and parts.sim.scenario is scenario
         assert parts.ear is not None
-        expected = simulated_calibration(scenario)
-        assert np.array_equal(parts.detector.calibration.K, expected.K)
-        assert np.array_equal(parts.detector.calibration.distortion, expected.distortion)
+        used = parts.detector.calibration
+        assert used.name.startswith("calibrated")  # measured from checkerboard views, not handed the truth
+        assert not np.array_equal(used.K, truth.K)
+        assert used.fx == pytest.approx(truth.fx, rel=0.005) and used.cx == pytest.approx(truth.cx, abs=2.0)
+        assert used.mismatch(truth) is None
         assert parts.performer().table is knowledge.table
+    kept = list((tmp_path / "nao-guide" / "calibration").glob("sim-*.yaml"))
+    assert len(kept) == 1  # the owner's file: the next session with this robot reads it
+    assert np.allclose(robot_calibration(scenario).K, used.K)
 
 
 def test_a_calibration_given_wins(knowledge: Knowledge) -> None:

@@ -24,7 +24,7 @@ from nao_guide.core.vision.beater import (
     sphere_features,
 )
 from nao_guide.core.vision.calibration import nominal_calibration
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Lighting, default_scenario, resolve_lighting
 from nao_guide.robot.sim.world import Simulation
@@ -83,7 +83,8 @@ def scene():  # type: ignore[no-untyped-def]
     for side in SIDES:
         robot.move_joints(arm_joint_names(side), targets[bars[side]].q(side), 0.5)
     robot.wait_until(robot.time() + 0.2)
-    yield sim, robot, simulated_calibration(scenario), {s: targets[bars[s]].hover for s in SIDES}, targets
+    truth = rendered_calibration(scenario.camera, scenario.seed)
+    yield sim, robot, truth, {s: targets[bars[s]].hover for s in SIDES}, targets
     robot.close()
 
 

@@ -16,8 +16,8 @@ from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.keyframes import DEFAULT_SET, load_keyframe_set
 from nao_guide.guide import Guide, GuideEvent, NoteStruck, Preview, Said, ServoProgress, Stage, StageChanged
 from nao_guide.headless import demo_scenario, run_session
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.ear import SimEar
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import default_scenario
 from nao_guide.robot.sim.world import Simulation
@@ -45,7 +45,8 @@ def test_at_the_middle_of_the_region_the_blue_cross_is_on_the_green_one() -> Non
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     sim.set_instrument_pose(ACCEPTED.nominal_pose())
-    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET), simulated_calibration(scenario))
+    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET),
+                                           rendered_calibration(scenario.camera, scenario.seed))
     events: list[GuideEvent] = []
     guide = Guide(robot, detector)
 
@@ -72,7 +73,8 @@ def test_at_the_middle_of_the_region_the_blue_cross_is_on_the_green_one() -> Non
 def _guide(scenario: Any, table: Any, events: list[GuideEvent]) -> tuple[Guide, SimRobot]:
     sim = Simulation(scenario)
     robot = SimRobot(sim)
-    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET), simulated_calibration(scenario))
+    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET),
+                                           rendered_calibration(scenario.camera, scenario.seed))
     guide = Guide(robot, detector, listener=events.append, table=table, ear=SimEar(sim))
     guide.place = lambda: True  # type: ignore[method-assign]  # placed and gripped already (the scenario)
     guide.grip = lambda *a, **k: True  # type: ignore[method-assign]
@@ -115,7 +117,8 @@ def test_a_beater_held_far_off_is_asked_for_again_and_then_the_aim_is_good(table
                               beaters__left=Grip(along_mm=40, around_deg=35, tilt_deg=25))
     sim = Simulation(scenario)
     robot = SimRobot(sim)
-    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET), simulated_calibration(scenario))
+    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET),
+                                           rendered_calibration(scenario.camera, scenario.seed))
     visitor = SimVisitor(sim)  # hands the beaters over; asked again, it holds the left one better
     sim.set_instrument_pose(initial_instrument_pose(scenario))  # already in place (a fixed scenario)
     events: list[GuideEvent] = []

@@ -25,8 +25,8 @@ from nao_guide.performer import (
     ServoProgress,
     arm_of_bar,
 )
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.ear import SimEar
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Grip, default_scenario, with_overrides
 from nao_guide.robot.sim.scoring import score_report, stray_contacts
@@ -53,7 +53,7 @@ def session():  # type: ignore[no-untyped-def]
                               beaters__right=Grip(along_mm=-14.0, around_deg=-2.0, tilt_deg=2.0))
     sim = Simulation(scenario)
     robot = SimRobot(sim)
-    detector = InstrumentDetector.from_set(load_keyframe_set(), simulated_calibration(scenario))
+    detector = InstrumentDetector.from_set(load_keyframe_set(), rendered_calibration(scenario.camera, scenario.seed))
     events: list[PlayEvent] = []
     performer = Performer(robot, detector, table=load_reach_table(), progress=events.append, ear=SimEar(sim))
     perception = performer.perceive()

@@ -127,7 +127,7 @@ def unservoed_v5():  # type: ignore[no-untyped-def]
     from nao_guide.core.vision.detector import InstrumentDetector
     from nao_guide.core.vision.keyframes import load_keyframe_set
     from nao_guide.performer import Performer
-    from nao_guide.robot.sim.keyframe_capture import simulated_calibration
+    from nao_guide.robot.sim.camera_lens import rendered_calibration
     from nao_guide.robot.sim.robot import SimRobot
     from nao_guide.robot.sim.scenario import default_scenario, with_overrides
     from nao_guide.robot.sim.scoring import score_report
@@ -136,7 +136,8 @@ def unservoed_v5():  # type: ignore[no-untyped-def]
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     try:
-        detector = InstrumentDetector.from_set(load_keyframe_set(), simulated_calibration(scenario))
+        detector = InstrumentDetector.from_set(load_keyframe_set(),
+                                               rendered_calibration(scenario.camera, scenario.seed))
         performer = Performer(robot, detector, ear=SimEar(sim), servo_enabled=False)
         report = performer.play(SongLibrary().find("twinkle").song)
         truth = {n.index: n.outcome for n in score_report(report, sim.hits.events).notes}

@@ -10,12 +10,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from nao_guide.commands.calibrate import calibrate_in_simulation
 from nao_guide.core import nao_model as nm
+from nao_guide.core.vision.calibration import nominal_calibration
 from nao_guide.robot.sim.camera_effects import CameraEffectsPipeline
 from nao_guide.robot.sim.camera_lens import rendered_calibration, true_intrinsics
 from nao_guide.robot.sim.camera_sensor import RGB_LUMA, decode_table
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import (
     LAB_CAMERA,
@@ -27,6 +26,7 @@ from nao_guide.robot.sim.scenario import (
     scenario_from_text,
     with_overrides,
 )
+from nao_guide.robot.sim.self_calibration import calibrate_in_simulation
 from nao_guide.robot.sim.world import Simulation
 
 W, H = nm.IMAGE_WIDTH, nm.IMAGE_HEIGHT
@@ -222,7 +222,7 @@ def test_calibrate_recovers_this_robots_own_intrinsics_not_the_datasheets():
     scenario = with_overrides(default_scenario(), seed=4, camera__distortion="v5", camera__focal_error_pct=3.0,
                               camera__principal_error_px=10.0)
     truth = rendered_calibration(scenario.camera, scenario.seed)
-    nominal = simulated_calibration(scenario)
+    nominal = nominal_calibration()
     assert abs(truth.fx / nominal.fx - 1) > 0.01 and max(abs(truth.cx - nominal.cx), abs(truth.cy - nominal.cy)) > 4
     sim = Simulation(scenario)
     robot = SimRobot(sim)

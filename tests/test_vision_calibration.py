@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from nao_guide.commands.calibrate import calibrate_in_simulation
 from nao_guide.core import nao_model as nm
 from nao_guide.core.tomlfile import FileProblem
 from nao_guide.core.vision import Calibration, find_board, load_calibration, save_calibration, thesis_calibration
 from nao_guide.core.vision.calibration import calibrate, nominal_calibration
 from nao_guide.robot.sim import scene
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import default_scenario, with_overrides
+from nao_guide.robot.sim.self_calibration import calibrate_in_simulation
 from nao_guide.robot.sim.world import Simulation
 
 
@@ -69,7 +69,7 @@ def test_calibration_in_the_simulation_recovers_the_camera_within_one_percent(di
     scenario = with_overrides(default_scenario(), camera__distortion=distortion)
     sim = Simulation(scenario)
     robot = SimRobot(sim)
-    truth = simulated_calibration(scenario)
+    truth = rendered_calibration(scenario.camera, scenario.seed)
     result = calibrate_in_simulation(sim, robot, 20, 1)
     robot.close()
     cal = result.calibration

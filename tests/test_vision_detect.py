@@ -10,7 +10,7 @@ from nao_guide.core.placement import ACCEPTED
 from nao_guide.core.vision import PIPELINES, InstrumentDetector, InstrumentTracker, Reason, load_keyframe_set
 from nao_guide.core.vision.learning import KeyFrameLearner
 from nao_guide.robot.base import CameraImage
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Lighting, default_scenario, resolve_lighting, with_overrides
 from nao_guide.robot.sim.world import Simulation
@@ -88,7 +88,7 @@ def test_a_lens_with_distortion_is_handled_with_its_calibration(kset, cache):
     robot = SimRobot(sim)
     T = instrument_pose(0.21, -0.008, Z + 0.01, math.radians(-3))
     sim.set_instrument_pose(T)
-    detector = InstrumentDetector.from_set(kset, simulated_calibration(scenario), cache_dir=cache)
+    detector = InstrumentDetector.from_set(kset, rendered_calibration(scenario.camera, scenario.seed), cache_dir=cache)
     err_mm, yaw_deg = errors(detector.detect(robot.camera_image()), T)
     robot.close()
     assert err_mm < 2.0 and yaw_deg < 0.5

@@ -35,12 +35,12 @@ from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
 from nao_guide.core.player import TooFast, Unplayable, plan_song
 from nao_guide.core.vision.beater import HOUGH, OURS, detect_heads, sphere_features
 from nao_guide.performer import DEFAULT_PLAY, PerformanceReport, Performer, PlayConfig
-from nao_guide.robot.sim.keyframe_capture import simulated_calibration
 from nao_guide.robot.sim.realism import DEFAULT_REALISM, Realism
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Grip, Scenario, default_scenario, with_overrides
 from nao_guide.robot.sim.scoring import Score as _Score
 from nao_guide.robot.sim.scoring import score_report, stray_contacts
+from nao_guide.robot.sim.self_calibration import robot_calibration
 from nao_guide.robot.sim.world import Simulation
 
 TEMPO = 120.0
@@ -240,7 +240,7 @@ def measure_detection(frames: int, seed: int, progress: Callable[[str], None]) -
         sim = Simulation(scenario)
         robot = SimRobot(sim)
         try:
-            calibration = simulated_calibration(scenario)
+            calibration = robot_calibration(scenario)
             offsets = {s: Correction(cartesian_offset=rng.uniform(-0.02, 0.02, 3) * np.array([1.0, 1.0, 0.6]))
                        for s in SIDES}
             targets = bar_targets(sim.true_instrument_pose(), sim.instrument, table=table, corrections=offsets)

@@ -3,110 +3,23 @@
 A person holds a checkerboard (9 x 6 inner corners, 15 mm squares) in front of the robot at different
 distances and angles; the robot takes one picture per pose. In the simulation the board is shown at varied
 poses with the lens distortion of a real NAO on (`--distortion`, default v5). With `--robot URL` the robot
-raises its head, asks for each pose and takes the picture when its head is touched. `collect_board_views`
-and `calibrate_robot` take any Robot.
+raises its head, asks for each pose and takes the picture when its head is touched (robot/calibration.py
+takes the pictures and calibrates, for any Robot).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from nao_guide.commands.common import add_robot_argument, scenario_from_args
+from nao_guide.robot.calibration import DEFAULT_VIEWS, calibrate_robot, look_up
 
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
     from nao_guide.core.vision.calibration import Calibration, CalibrationResult
-    from nao_guide.robot.base import Robot
-    from nao_guide.robot.sim.world import Simulation
-
-DEFAULT_VIEWS = 20
-CALIBRATION_HEAD_PITCH = -0.45
-"""The robot raises its head this much (rad; NAO's negative pitch is up) to look at a board held in front of
-it, above the table, and lowers it again afterwards."""
-MAX_MISSED = 10
-"""Pictures in a row without a board in view before giving up."""
-
-
-def collect_board_views(robot: Robot, count: int, inner_corners: tuple[int, int],
-                        before_view: Callable[[int], None] | None = None,
-                        progress: Callable[[str], None] | None = None) -> tuple[list[np.ndarray], tuple[int, int]]:
-    """Take pictures until `count` show the whole board; returns their corners and the image size."""
-    from nao_guide.core.vision.calibration import find_board
-
-    say = progress or (lambda _m: None)
-    views: list[np.ndarray] = []
-    size = (0, 0)
-    k = missed = 0
-    while len(views) < count:
-        if before_view is not None:
-            before_view(k)
-        image = robot.camera_image()
-        size = image.size
-        corners = find_board(image.bgr, inner_corners)
-        k += 1
-        if corners is None:
-            missed += 1
-            say(f"picture {k}: the whole board is not in view")
-            if missed >= MAX_MISSED:
-                raise RuntimeError(f"{missed} pictures in a row without the whole checkerboard "
-                                   f"({inner_corners[0]}x{inner_corners[1]} inner corners): hold it fully in view, "
-                                   "in good light, and not too steeply")
-            continue
-        missed = 0
-        views.append(corners)
-        say(f"view {len(views)}/{count}")
-    return views, size
-
-
-def look_up(robot: Robot, pitch: float = CALIBRATION_HEAD_PITCH) -> np.ndarray:
-    """Raise the head toward a board held in front of the robot; returns the head angles to go back to."""
-    from nao_guide.core.nao_model import HEAD_JOINTS
-
-    before = robot.joint_positions(HEAD_JOINTS)
-    robot.set_stiffness("Head", 1.0)
-    robot.move_joints(HEAD_JOINTS, np.array([0.0, pitch]), 1.0)
-    return before
-
-
-def calibrate_robot(robot: Robot, count: int, inner_corners: tuple[int, int], square: float,
-                    before_view: Callable[[int], None] | None = None,
-                    progress: Callable[[str], None] | None = None, name: str = "calibrated") -> CalibrationResult:
-    """Views of the board (`before_view(k)` gets the board into its k-th pose), then the calibration.
-    Call `look_up` first when the board is held above the table."""
-    from nao_guide.core.vision.calibration import calibrate
-
-    views, size = collect_board_views(robot, count, inner_corners, before_view, progress)
-    return calibrate(views, inner_corners, square, size, name)
-
-
-def calibrate_in_simulation(sim: Simulation, robot: Robot, views: int, seed: int,
-                            progress: Callable[[str], None] | None = None,
-                            name: str = "calibrated") -> CalibrationResult:
-    """A simulated person shows the scene's checkerboard at `views` poses in front of the raised head, and the
-    robot calibrates from what its camera sees; the head goes back and the board away afterwards. (The poses
-    are chosen with the camera's true intrinsics, as a person would keep the board in view: only where to hold
-    it, never what the calibration finds.)"""
-    from nao_guide.core.nao_model import HEAD_JOINTS
-    from nao_guide.robot.sim import scene
-    from nao_guide.robot.sim.calibration_board import BoardHolder, board_poses, lowest_board_z
-    from nao_guide.robot.sim.camera_lens import rendered_calibration
-
-    truth = rendered_calibration(sim.scenario.camera, sim.scenario.seed)
-    head = look_up(robot)
-    holder = BoardHolder(sim, board_poses(robot.camera_image().T_torso_camera, truth.camera_model(), views, seed,
-                                          lowest_board_z(sim)))
-    try:
-        return calibrate_robot(robot, views, scene.BOARD_INNER_CORNERS, scene.BOARD_SQUARE, holder, progress, name)
-    finally:
-        holder.put_away()
-        robot.move_joints(HEAD_JOINTS, head, 1.0)
-
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from nao_guide.commands.common import robot_url_from_args
@@ -167,6 +80,7 @@ def _calibrate_simulation(args: argparse.Namespace) -> int:
     from nao_guide.robot.sim.camera_lens import rendered_calibration
     from nao_guide.robot.sim.robot import SimRobot
     from nao_guide.robot.sim.scenario import with_overrides
+    from nao_guide.robot.sim.self_calibration import calibrate_in_simulation
     from nao_guide.robot.sim.world import Simulation
 
     scenario = scenario_from_args(args)

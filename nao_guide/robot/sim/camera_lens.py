@@ -55,7 +55,7 @@ def distortion_coefficients(effects: CameraEffects) -> np.ndarray:
 
 def rendered_calibration(effects: CameraEffects, seed: int) -> Calibration:
     """What the simulated camera truly is (ground truth: for tests, benchmarks and checking a calibration),
-    in OpenCV's pixel convention. With no intrinsics spread it equals `simulated_calibration`."""
+    in OpenCV's pixel convention. With no intrinsics spread it is the datasheet's matrix with the lens."""
     K = true_intrinsics(effects, seed)
     K[0, 2] -= RENDER_PIXEL_CENTRE
     K[1, 2] -= RENDER_PIXEL_CENTRE

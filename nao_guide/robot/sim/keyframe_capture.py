@@ -12,9 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from nao_guide.core.frames import apply
-from nao_guide.core.nao_model import nominal_intrinsics
 from nao_guide.core.placement import ACCEPTED
-from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.keyframes import (
     KeyFrame,
     KeyFrameSet,
@@ -24,9 +22,10 @@ from nao_guide.core.vision.keyframes import (
     write_image,
 )
 from nao_guide.robot.base import CameraImage
-from nao_guide.robot.sim.camera_lens import RENDER_PIXEL_CENTRE, rendered_calibration
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import Lighting, Scenario, default_scenario, resolve_lighting
+from nao_guide.robot.sim.self_calibration import robot_calibration
 from nao_guide.robot.sim.world import Simulation
 
 THESIS_LIGHTING = (
@@ -35,18 +34,6 @@ THESIS_LIGHTING = (
     "overhead", "dark",
 )
 """The thesis' ten key-frames (section 4.1.1): a lamp from each side, the same with daylight, overhead, dark."""
-
-
-def simulated_calibration(scenario: Scenario) -> Calibration:
-    """The simulated camera's true intrinsics: the datasheet's field of view, the renderer's principal point
-    and the scenario's lens distortion."""
-    c = scenario.camera.calibration
-    distortion = np.zeros(5) if c is None else np.array(c.distortion)
-    label = "no distortion" if c is None else f"{scenario.camera.distortion} distortion"
-    K = nominal_intrinsics()
-    K[0, 2] -= RENDER_PIXEL_CENTRE
-    K[1, 2] -= RENDER_PIXEL_CENTRE
-    return Calibration(K, distortion, name=f"simulation ({label})")
 
 
 def true_corners(sim: Simulation, image: CameraImage) -> np.ndarray:
@@ -65,7 +52,7 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
     robot = SimRobot(sim)
     try:
         sim.set_instrument_pose(ACCEPTED.nominal_pose() if T_torso_instrument is None else T_torso_instrument)
-        calibration = simulated_calibration(sim.scenario)
+        calibration = robot_calibration(sim.scenario, progress=say)  # the capturing robot's own, as an owner's
         model = calibration.camera_model()
         kset = new_keyframe_set(folder, calibration, sim.instrument)
         for i, name in enumerate(lighting, start=1):

@@ -99,6 +99,12 @@ def table_top(instrument: Instrument, height_offset: float) -> float:
     return ACCEPTED.nominal_height + height_offset - instrument.frame.height
 
 
+INSTRUMENT_LOOK_SEED = 0
+"""Seed of the instrument's own grain (the frame's wood, the bars' brushing): one physical instrument looks the
+same in every room, so a key-frame taken in one room shows the bars a session in another room sees. The room's
+surfaces (table, wall, floor, clutter prints) follow the scenario's seed."""
+
+
 def build_mjcf(instrument: Instrument, grips: dict[nm.Side, Grip], height_offset: float,
                clutter: list[ClutterItem], seed: int, body: bx.BodyBuild | None = None,
                lighting: Lighting | None = None, contacts: Contacts | None = None) -> tuple[str, dict[str, bytes]]:
@@ -110,13 +116,14 @@ def build_mjcf(instrument: Instrument, grips: dict[nm.Side, Grip], height_offset
     contacts = contacts or Contacts()
     finish = lighting.finish
     assets: dict[str, bytes] = {}
-    assets["wood_frame.png"] = tex.png(tex.wood((256, 1024), instrument.frame.colour, seed, rings=14))
+    look = INSTRUMENT_LOOK_SEED
+    assets["wood_frame.png"] = tex.png(tex.wood((256, 1024), instrument.frame.colour, look, rings=14))
     assets["wood_table.png"] = tex.png(tex.wood((512, 512), (0.72, 0.55, 0.36), seed + 1, rings=8))
     assets["wall.png"] = tex.png(tex.wall(seed + 2))
     assets["floor.png"] = tex.png(tex.floor(seed + 3))
     for bar in instrument.bars:
-        top = tex.bar_top(bar, seed + 10 + bar.index, NODE_FRACTION, finish.streaks)
-        side_face = tex.brushed_metal((64, 256), tuple(0.7 * c for c in bar.colour), seed + bar.index,  # type: ignore[arg-type]
+        top = tex.bar_top(bar, look + 10 + bar.index, NODE_FRACTION, finish.streaks)
+        side_face = tex.brushed_metal((64, 256), tuple(0.7 * c for c in bar.colour), look + bar.index,  # type: ignore[arg-type]
                                       finish.streaks)
         assets[f"bar{bar.index}.png"] = tex.png(tex.cube_texture(
             {"+z": top, "+x": side_face, "-x": side_face, "+y": side_face, "-y": side_face},
