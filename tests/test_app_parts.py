@@ -114,7 +114,7 @@ def test_the_keyboard_visitor_moves_the_instrument_and_hands_over_a_beater() -> 
     from nao_guide.robot.sim.scenario import default_scenario, with_overrides
     from nao_guide.robot.sim.world import Simulation
 
-    sim = Simulation(with_overrides(default_scenario(), beaters__in_hands=False))
+    sim = Simulation(with_overrides(default_scenario("twin"), beaters__in_hands=False))
     hands = KeyboardVisitor(sim)
     before = sim.true_instrument_pose()
     hands.move(0.01, 0.0, 0.0)

@@ -23,7 +23,7 @@ def knowledge() -> Knowledge:
 def test_the_simulation_sees_through_a_calibration_made_in_its_world_and_hears_with_its_ear(
         knowledge: Knowledge, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    scenario = with_overrides(default_scenario(), seed=31)  # a lab robot whose camera is off the datasheet
+    scenario = with_overrides(default_scenario("twin"), seed=31)  # a lab robot whose camera is off the datasheet
     truth = rendered_calibration(scenario.camera, scenario.seed)
     with assemble(SessionSpec(scenario=scenario), knowledge) as parts:
         assert parts.sim is not None and parts.sim.scenario is scenario

@@ -86,7 +86,7 @@ def test_planned_moves_touch_nothing_in_the_simulation_where_a_plain_fast_move_d
     """Executed in MuJoCo, whose position servos lag like NAO's: the planned moves over two to four bars
     touch nothing; the same move done plainly (8 mm higher half-way, at 0.6 of the top speed) drags the
     head across the bars in between."""
-    sim = Simulation(default_scenario())
+    sim = Simulation(default_scenario("twin"))
     robot = SimRobot(sim)
     T = sim.true_instrument_pose()
     targets = bar_targets(T, sim.instrument, table=load_reach_table())

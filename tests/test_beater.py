@@ -72,7 +72,7 @@ def test_feature_jacobian_matches_finite_differences() -> None:
 def scene():  # type: ignore[no-untyped-def]
     """Both heads near the hover points of two bars (a few millimetres off), the search centred on the
     hover points (where the kinematics expects them)."""
-    scenario = default_scenario()
+    scenario = default_scenario("twin")
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     table = load_reach_table()

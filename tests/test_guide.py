@@ -157,7 +157,7 @@ class FakeDetector:
 
 def _world(seed: int, visitor: VisitorConfig | None = None, config: GuideConfig | None = None,
            with_visitor: bool = True, **overrides: object) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
-    scenario = with_overrides(default_scenario(), seed=seed, instrument__mode="visitor", beaters__in_hands=False,
+    scenario = with_overrides(default_scenario("twin"), seed=seed, instrument__mode="visitor", beaters__in_hands=False,
                               **overrides)
     sim = FakeSim(scenario)
     robot = FakeRobot(sim)
@@ -332,7 +332,7 @@ def test_advice_in_said_events_is_what_the_arrow_shows() -> None:
 
 
 def test_in_dutch_the_robot_speaks_dutch_and_the_visitor_still_follows() -> None:
-    scenario = with_overrides(default_scenario(), seed=5, instrument__mode="visitor", beaters__in_hands=False)
+    scenario = with_overrides(default_scenario("twin"), seed=5, instrument__mode="visitor", beaters__in_hands=False)
     sim = FakeSim(scenario)
     events: list[GuideEvent] = []
     guide = Guide(FakeRobot(sim), FakeDetector(sim, 5), listener=events.append, table=object(),  # type: ignore[arg-type]
@@ -348,7 +348,7 @@ def test_the_visitor_decides_from_the_words_alone_never_from_where_the_instrumen
 
     moved = []
     for start in ((0.30, 0.05, 0.2), (0.22, -0.08, -0.3)):
-        scenario = with_overrides(default_scenario(), seed=11, instrument__mode="visitor")
+        scenario = with_overrides(default_scenario("twin"), seed=11, instrument__mode="visitor")
         sim = FakeSim(scenario)
         visitor = SimVisitor(sim, seed=11)  # type: ignore[arg-type]
         sim.pose = instrument_pose(start[0], start[1], ACCEPTED.nominal_height, start[2])

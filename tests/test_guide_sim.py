@@ -41,7 +41,7 @@ def test_a_whole_session_with_the_simulated_visitor(table: Any) -> None:
 def test_at_the_middle_of_the_region_the_blue_cross_is_on_the_green_one() -> None:
     """The green cross is where a well-placed instrument's centre shows up (not the image centre, which is
     well above it): put there, the detected centre falls on it, and the robot says "good"."""
-    scenario = default_scenario()
+    scenario = default_scenario("twin")
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     sim.set_instrument_pose(ACCEPTED.nominal_pose())
@@ -84,7 +84,7 @@ def _guide(scenario: Any, table: Any, events: list[GuideEvent]) -> tuple[Guide, 
 @pytest.mark.parametrize("when", ["servo", "play"])
 def test_the_stop_key_makes_the_arms_safe_within_100_ms(table: Any, when: str) -> None:
     events: list[GuideEvent] = []
-    guide, robot = _guide(default_scenario(), table, events)
+    guide, robot = _guide(default_scenario("twin"), table, events)
     asked: list[float] = []
 
     def stop_at(event: GuideEvent) -> None:
@@ -113,7 +113,7 @@ def test_a_beater_held_far_off_is_asked_for_again_and_then_the_aim_is_good(table
     from nao_guide.robot.sim.visitor import SimVisitor
     from nao_guide.robot.sim.world import initial_instrument_pose
 
-    scenario = with_overrides(default_scenario(), beaters__in_hands=False,
+    scenario = with_overrides(default_scenario("twin"), beaters__in_hands=False,
                               beaters__left=Grip(along_mm=40, around_deg=35, tilt_deg=25))
     sim = Simulation(scenario)
     robot = SimRobot(sim)

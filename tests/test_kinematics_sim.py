@@ -28,7 +28,7 @@ SETTLE = 0.3
 
 @pytest.fixture()
 def sim() -> Simulation:
-    scenario = default_scenario()
+    scenario = default_scenario("twin")
     assert scenario.robot.profile == "none", "these tests need a robot without imprecision"
     return Simulation(scenario)
 

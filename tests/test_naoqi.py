@@ -160,7 +160,7 @@ def test_front_door_reads_the_login_of_a_libqi_client():
 # --- through libqi -------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def nao():
-    scenario = with_overrides(default_scenario(), camera__noise=0.0)
+    scenario = with_overrides(default_scenario("twin"), camera__noise=0.0)
     with VirtualNao(scenario, words_per_second=20.0) as vn:
         yield vn
 

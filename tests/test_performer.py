@@ -48,7 +48,7 @@ REPEATS = parse_song("X:1\nT:Repeats\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nE E E E | c 
 def session():  # type: ignore[no-untyped-def]
     """A v5 robot (hidden joint offsets), the left beater held 18 mm out and turned, the right 14 mm in:
     found, servoed once; the tests play on it."""
-    scenario = with_overrides(default_scenario(), seed=5, robot__profile="v5",
+    scenario = with_overrides(default_scenario("twin"), seed=5, robot__profile="v5",
                               beaters__left=Grip(along_mm=18.0, around_deg=3.0),
                               beaters__right=Grip(along_mm=-14.0, around_deg=-2.0, tilt_deg=2.0))
     sim = Simulation(scenario)

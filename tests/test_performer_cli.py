@@ -15,7 +15,10 @@ def test_play_a_song_file_in_the_simulation(tmp_path: Path, capsys: pytest.Captu
     song = tmp_path / "four.abc"
     song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
     out_json, out_wav = tmp_path / "played.json", tmp_path / "played.wav"
-    code = main(["play", str(song), "--tempo", "120", "--json", str(out_json), "--wav", str(out_wav)])
+    twin = tmp_path / "twin.toml"  # the world the robot's models describe: this test is of the command itself
+    twin.write_text('realism = "twin"\n')
+    code = main(["play", str(song), "--tempo", "120", "--scenario", str(twin), "--json", str(out_json),
+                 "--wav", str(out_wav)])
     printed = capsys.readouterr().out
     assert code == 0, printed
     assert "1/4  C5" in printed and "4/4  C6" in printed  # each note as it is played

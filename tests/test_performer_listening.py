@@ -11,6 +11,7 @@ from nao_guide.core.music.synth import render_performance
 from nao_guide.core.nao_model import Side
 from nao_guide.robot.sim.ear import EAR_SAMPLE_RATE, SimEar
 from nao_guide.robot.sim.hits import HitEvent
+from nao_guide.robot.sim.scenario import default_scenario
 from nao_guide.robot.sim.world import Simulation
 
 RATE = EAR_SAMPLE_RATE
@@ -77,7 +78,7 @@ def test_every_bar_is_told_apart_from_its_neighbours(instrument) -> None:  # typ
 
 
 def test_the_simulated_ear_hears_the_synthesised_performance() -> None:
-    sim = Simulation()
+    sim = Simulation(default_scenario("twin"))
     try:
         bars = sim.instrument.bars
         sim.hits.events.extend([HitEvent(0.2, Side.LEFT, "bar", 2, (2,), SPEED),
@@ -99,7 +100,7 @@ def test_the_simulated_ear_hears_the_synthesised_performance() -> None:
 def test_a_beater_left_on_the_bar_damps_it_and_the_note_is_wrong() -> None:
     """The ear damps a bar a beater stays on (contact >= hits.MUTING_CONTACT), earlier ringing included;
     the checker hears the note die at once."""
-    sim = Simulation()
+    sim = Simulation(default_scenario("twin"))
     try:
         sim.hits.events.extend([HitEvent(0.30, Side.LEFT, "bar", 2, (2,), SPEED, 0.32),      # rings on
                                 HitEvent(0.80, Side.LEFT, "bar", 2, (2,), SPEED, 1.20),      # stays on it
@@ -132,7 +133,7 @@ def unservoed_v5():  # type: ignore[no-untyped-def]
     from nao_guide.robot.sim.scenario import default_scenario, with_overrides
     from nao_guide.robot.sim.scoring import score_report
 
-    scenario = with_overrides(default_scenario(), seed=3, robot__profile="v5")
+    scenario = with_overrides(default_scenario("twin"), seed=3, robot__profile="v5")
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     try:

@@ -59,12 +59,12 @@ def test_default_file_matches_the_built_in_default() -> None:
 
 def test_empty_text_is_the_default() -> None:
     s = scenario_from_text("", name="default")
-    assert s == default_scenario()
+    assert s == default_scenario() and s.realism == "lab"
     assert s.clutter_seed == 0
 
 
 def test_default_placement_is_inside_the_accepted_region() -> None:
-    p = default_scenario().instrument
+    p = default_scenario("twin").instrument
     pose = instrument_pose(p.x, p.y, ACCEPTED.nominal_height + p.height, p.yaw)
     assert ACCEPTED.contains(pose)
 
@@ -87,6 +87,7 @@ def test_a_full_file_is_read_into_every_field(tmp_path: Path) -> None:
     path = tmp_path / "full.toml"
     path.write_text("""
 name = "full"
+realism = "twin"
 seed = 9
 description = "everything set"
 [instrument]
@@ -341,11 +342,11 @@ def test_free_parameters_override_the_preset() -> None:
 
 # --- the rest ------------------------------------------------------------------------------------------
 def test_with_overrides_replaces_fields_and_sections() -> None:
-    s = with_overrides(default_scenario(), seed=4, lighting__preset="dark", beaters__left=Grip(along_mm=10))
+    s = with_overrides(default_scenario("twin"), seed=4, lighting__preset="dark", beaters__left=Grip(along_mm=10))
     assert s.seed == 4 and s.clutter_seed == 4
     assert s.lighting.preset == "dark"
     assert s.beaters.left.along_mm == 10 and s.beaters.right == Grip()
-    assert default_scenario().lighting.preset == "overhead"
+    assert default_scenario("twin").lighting.preset == "overhead"
 
 
 def test_beaters_index_by_side() -> None:

@@ -32,7 +32,7 @@ DEFAULT_STRIKES = [(1.421499999999899, "bar", 2, "left", 0.7441631353673486, 1.4
 
 
 def body_sim(body: Body, seed: int = 0) -> Simulation:
-    return Simulation(with_overrides(default_scenario(), seed=seed, robot__body=body))
+    return Simulation(with_overrides(default_scenario("twin"), seed=seed, robot__body=body))
 
 
 def held_error(body: Body, pose: np.ndarray, hold: float = 0.6) -> np.ndarray:
@@ -46,7 +46,7 @@ def held_error(body: Body, pose: np.ndarray, hold: float = 0.6) -> np.ndarray:
 
 
 def test_the_default_body_builds_todays_scene_and_strikes():
-    sc = default_scenario()
+    sc = default_scenario("twin")
     assert sc.robot.body == Body()
     s = Simulation(sc)
     grips = {nm.Side.LEFT: sc.beaters.left, nm.Side.RIGHT: sc.beaters.right}
@@ -205,7 +205,8 @@ def test_the_dcm_cycle_quantises_command_onsets_and_latency_delays_them():
 
 
 def test_body_keys_are_read_checked_and_documented():
-    sc = scenario_from_text("[robot.body]\ngravity = true\nfull_torque_error_deg = 3\ndcm_cycle_ms = 12\n")
+    sc = scenario_from_text("realism = 'twin'\n[robot.body]\ngravity = true\nfull_torque_error_deg = 3\n"
+                            "dcm_cycle_ms = 12\n")
     assert sc.robot.body == Body(gravity=True, full_torque_error_deg=3.0, dcm_cycle_ms=12.0)
     with pytest.raises(FileProblem, match=r"robot\.body\.link_tolerance_mm.*0.*5") as err:
         scenario_from_text("[robot]\nprofile = 'none'\n[robot.body]\nlink_tolerance_mm = 9\n", "bad.toml")
@@ -214,6 +215,6 @@ def test_body_keys_are_read_checked_and_documented():
         scenario_from_text("[robot.body]\nsag = true\n")
     with pytest.raises(FileProblem, match="cannot hold NAO up"):
         scenario_from_text("[robot.body]\ntorso_sway_nm_per_rad = 20\n")
-    assert load_scenario("scenarios/default.toml").robot.body == Body()
+    assert load_scenario("scenarios/default.toml").robot.body == lab_body()
     assert lab_body() == Body(**LAB_BODY)  # type: ignore[arg-type]
     assert set(LAB_BODY) == {f for f in Body.__dataclass_fields__}

@@ -49,7 +49,7 @@ def luma(bgr: np.ndarray) -> float:
 
 @pytest.fixture(scope="module")
 def sim():
-    s = Simulation(default_scenario())
+    s = Simulation(default_scenario("twin"))
     yield s
     s.close()
 
@@ -64,7 +64,7 @@ def original_camera(rgb: np.ndarray, e: CameraEffects, rng: np.random.Generator)
 
 
 def test_with_every_key_at_its_default_the_frames_are_todays(sim):
-    robot = SimRobot(Simulation(default_scenario()))
+    robot = SimRobot(Simulation(default_scenario("twin")))
     rng = np.random.default_rng([0, 11])
     times = []
     for _ in range(2):
@@ -219,7 +219,7 @@ def test_rolling_shutter_shows_the_bottom_rows_as_the_head_will_be(sim):
 
 # --- lens ---------------------------------------------------------------------------------------------
 def test_calibrate_recovers_this_robots_own_intrinsics_not_the_datasheets():
-    scenario = with_overrides(default_scenario(), seed=4, camera__distortion="v5", camera__focal_error_pct=3.0,
+    scenario = with_overrides(default_scenario("twin"), seed=4, camera__distortion="v5", camera__focal_error_pct=3.0,
                               camera__principal_error_px=10.0)
     truth = rendered_calibration(scenario.camera, scenario.seed)
     nominal = nominal_calibration()
@@ -236,7 +236,7 @@ def test_calibrate_recovers_this_robots_own_intrinsics_not_the_datasheets():
 
 # --- delivery -----------------------------------------------------------------------------------------
 def test_frames_arrive_late_at_the_frame_rate_and_some_never():
-    scenario = with_overrides(default_scenario(), camera__fps=2.5, camera__latency_ms=30.0,
+    scenario = with_overrides(default_scenario("twin"), camera__fps=2.5, camera__latency_ms=30.0,
                               camera__latency_jitter_ms=50.0, camera__drop_rate=0.3, seed=2)
     robot = SimRobot(Simulation(scenario))
     times, delays = [], []

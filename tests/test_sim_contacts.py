@@ -9,7 +9,7 @@ from nao_guide.robot.sim.contacts import LAB_CONTACTS, Contacts
 from nao_guide.robot.sim.scenario import default_scenario, scenario_from_text, with_overrides
 from nao_guide.robot.sim.world import Simulation
 
-QUIET = with_overrides(default_scenario(), camera__noise=0.0, camera__blur=0.0, scene__count=0)
+QUIET = with_overrides(default_scenario("twin"), camera__noise=0.0, camera__blur=0.0, scene__count=0)
 DOWN_TIME = 0.03
 """strike_bar's flick: down for 30 ms (aimed well past the bar), back up for 30 ms."""
 

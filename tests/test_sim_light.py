@@ -23,7 +23,7 @@ from nao_guide.robot.sim.scenario import (
 )
 from nao_guide.robot.sim.world import Simulation
 
-QUIET = with_overrides(default_scenario(), camera__noise=0.0, camera__blur=0.0, scene__count=0)
+QUIET = with_overrides(default_scenario("twin"), camera__noise=0.0, camera__blur=0.0, scene__count=0)
 
 
 def _sim(**lighting: object) -> Simulation:

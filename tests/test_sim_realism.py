@@ -1,4 +1,5 @@
-"""`realism`: one key that turns every lab effect on ("lab") or every effect off ("ideal"); the file's own keys win."""
+"""`realism`: one key that turns every lab effect on ("lab", the default), every effect off ("ideal") or gives the
+controller's twin ("twin"); the file's own keys win."""
 
 from __future__ import annotations
 
@@ -47,9 +48,12 @@ def test_ideal_switches_every_effect_off() -> None:
     assert ideal.robot.body == Scenario().robot.body and ideal.lighting.lamp == "directional"
 
 
-def test_left_out_it_is_todays_world() -> None:
-    assert default_scenario() == Scenario()
-    assert load_scenario(SCENARIOS / "default.toml").camera == Scenario().camera
+def test_left_out_it_is_the_lab_and_twin_is_the_world_the_models_describe() -> None:
+    assert scenario_from_text("").realism == "lab" and default_scenario() == default_scenario("lab")
+    assert load_scenario(SCENARIOS / "default.toml").camera == default_scenario("lab").camera
+    twin = default_scenario("twin")
+    assert twin == Scenario(name="default", realism="twin")  # the dataclasses' defaults: nothing added
+    assert twin.robot.profile == "none" and not twin.robot.body.gravity and twin.sound.model == "synth"
 
 
 def test_a_key_in_the_file_wins_over_the_realism() -> None:
@@ -74,8 +78,9 @@ def test_the_benches_build_their_trials_in_the_world_asked_for() -> None:
     from nao_guide.bench.play import Conditions, trial_scenario
 
     lab_trial, _ = trial_scenario(0, 0, Conditions(realism="lab"))
-    plain_trial, _ = trial_scenario(0, 0, Conditions())
+    plain_trial, _ = trial_scenario(0, 0, Conditions(realism="twin"))
     assert lab_trial.realism == "lab" and lab_trial.camera.yuv422 and lab_trial.robot.body.gravity
-    assert plain_trial.realism is None and not plain_trial.camera.yuv422
+    assert Conditions().realism == "lab"
+    assert plain_trial.realism == "twin" and not plain_trial.camera.yuv422
     assert lab_trial.beaters == plain_trial.beaters  # the same draws: only the world differs
     assert random_scenario(0, 0, "ideal").camera.noise == 0 and random_scenario(0, 0, "lab").sound.model == "soundfont"

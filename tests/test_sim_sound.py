@@ -32,7 +32,7 @@ needs_soundfont = pytest.mark.skipif(not DEFAULT_SOUNDFONT.is_file(), reason="fl
 
 def stub_sim(instrument: Instrument, events: list[HitEvent], scenario: Scenario | None = None) -> types.SimpleNamespace:
     """What SimEar reads of a simulation: its instrument, scenario and hit events."""
-    return types.SimpleNamespace(instrument=instrument, scenario=scenario or default_scenario(),
+    return types.SimpleNamespace(instrument=instrument, scenario=scenario or default_scenario("twin"),
                                  hits=types.SimpleNamespace(events=events))
 
 

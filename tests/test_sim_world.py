@@ -15,7 +15,7 @@ from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import LIGHT_PRESETS, default_scenario, with_overrides
 from nao_guide.robot.sim.world import Simulation
 
-QUIET = with_overrides(default_scenario(), camera__noise=0.0, camera__blur=0.0)
+QUIET = with_overrides(default_scenario("twin"), camera__noise=0.0, camera__blur=0.0)
 
 
 @pytest.fixture(scope="module")

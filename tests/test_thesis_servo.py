@@ -148,7 +148,7 @@ FOUR_NOTES = parse_song("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nE G c 
 def test_bench_play_reports_the_thesis_servo_beside_ours() -> None:
     """One trial of four notes: the JSON keeps its keys and adds the thesis' servo's correct rate, by
     profile, and its looks per arm."""
-    conditions = Conditions(profiles=("v6",), max_grip_mm=5.0)
+    conditions = Conditions(profiles=("v6",), max_grip_mm=5.0, realism="twin")
     trials = run_trials(1, 0, conditions, lambda _m: None, pieces=[FOUR_NOTES])
     summary = summarize(trials, None, conditions, 0, 0.0)
     for key in ("correct_rate", "servo_iterations", "without_servo", "without_servo_grip_right", "by_profile"):

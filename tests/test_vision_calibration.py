@@ -66,7 +66,7 @@ def test_calibrate_needs_enough_views():
 
 @pytest.mark.parametrize("distortion", ["v5", "v6"])
 def test_calibration_in_the_simulation_recovers_the_camera_within_one_percent(distortion):
-    scenario = with_overrides(default_scenario(), camera__distortion=distortion)
+    scenario = with_overrides(default_scenario("twin"), camera__distortion=distortion)
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     truth = rendered_calibration(scenario.camera, scenario.seed)
@@ -85,7 +85,7 @@ def test_calibration_in_the_simulation_recovers_the_camera_within_one_percent(di
 
 
 def test_no_board_in_view_is_none():
-    sim = Simulation(default_scenario())
+    sim = Simulation(default_scenario("twin"))
     assert find_board(sim.render_camera(), scene.BOARD_INNER_CORNERS) is None
     sim.close()
     assert nominal_calibration().fx == pytest.approx(nm.nominal_intrinsics()[0, 0])

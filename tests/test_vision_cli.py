@@ -12,6 +12,7 @@ from nao_guide.commands.keyframes import capture_images, parse_corners, wait_for
 from nao_guide.commands.keyframes_annotate import AnnotateApp, Overview
 from nao_guide.core.vision import load_calibration, load_keyframe_set
 from nao_guide.robot.sim.robot import SimRobot
+from nao_guide.robot.sim.scenario import default_scenario
 from nao_guide.robot.sim.world import Simulation
 
 
@@ -111,7 +112,7 @@ def test_list_shows_the_shipped_set(capsys):
 
 
 def test_capture_images_takes_one_picture_per_light_from_any_robot(tmp_path):
-    robot = SimRobot(Simulation())
+    robot = SimRobot(Simulation(default_scenario("twin")))
     asked = []
     paths = capture_images(robot, tmp_path / "raw", ["window", "lamp"], asked.append)
     robot.close()
@@ -146,7 +147,7 @@ def test_bench_vision_prints_the_issue_keys(tmp_path):
 
 
 def test_a_real_robot_is_asked_for_each_picture_and_waits_for_a_touch(tmp_path):
-    sim = Simulation()
+    sim = Simulation(default_scenario("twin"))
     robot = SimRobot(sim)
 
     def person_ready(prompt_for: str) -> None:  # the person sets the light up, then touches the head

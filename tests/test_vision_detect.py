@@ -37,7 +37,7 @@ def ours(kset, cache):
 
 @pytest.fixture(scope="module")
 def world():
-    sim = Simulation(with_overrides(default_scenario(), scene__count=8, seed=3))
+    sim = Simulation(with_overrides(default_scenario("twin"), scene__count=8, seed=3))
     robot = SimRobot(sim)
     yield sim, robot
     robot.close()
@@ -83,7 +83,7 @@ def test_the_thesis_pipeline_runs_on_the_same_frame(world, kset, cache):
 
 def test_a_lens_with_distortion_is_handled_with_its_calibration(kset, cache):
     """Key-frames from an ideal camera still serve a V6 lens, when the detector knows the V6 calibration."""
-    scenario = with_overrides(default_scenario(), camera__distortion="v6")
+    scenario = with_overrides(default_scenario("twin"), camera__distortion="v6")
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     T = instrument_pose(0.21, -0.008, Z + 0.01, math.radians(-3))

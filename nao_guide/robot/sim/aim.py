@@ -16,6 +16,10 @@ POLISH = 40
 """Last iterations that only reach, so the level wish never costs accuracy."""
 DAMPING = 1e-3
 TOLERANCE = 1e-5
+HOVER_ATTEMPTS = 5
+HOVER_TOLERANCE = 0.5e-3
+"""strike_bar moves the aim until the true head hovers within this of the hover point (m), at most
+HOVER_ATTEMPTS moves."""
 LEVEL_WEIGHT = 0.3
 """Weight of the wish that the stick and the forearm stay level (so a WristYaw flick strikes down)."""
 SEEDS = (
@@ -107,18 +111,26 @@ def flick_direction(sim: Simulation, side: nm.Side, q: np.ndarray) -> float:
 
 def strike_bar(sim: Simulation, side: nm.Side, bar: int, down_time: float = 0.03,
                settle: float = 0.4) -> float:
-    """Move to hover above `bar` (ground truth), flick down and back. Returns the time the flick starts.
-    Commands go through the motors, so a scenario's imprecision still applies."""
+    """Move to hover above `bar` (ground truth: corrected until the true head is there), flick down and back.
+    Returns the time the flick starts. Commands go through the motors, so a scenario's imprecision (backlash,
+    noise of the flick) still applies to the strike itself."""
     from nao_guide.core.frames import apply
     from nao_guide.core.kinematics.trajectory import plan
 
     names = nm.arm_joint_names(side)
     idx = sim.motors.indices(names)
     hover = apply(sim.true_instrument_pose(), sim.instrument.hover_point(bar))
-    # Commanded as if the encoders were true: a scenario's hidden motor errors still apply on top.
-    q_cmd = aim(sim, side, hover)
-    sim.start_trajectory(plan(names, sim.commanded[idx], [1.0], [q_cmd]))
-    sim.advance(1.0 + settle)
+    # Commanded as if the encoders were true; the world's hidden errors (joint offsets, sag, a leaning torso)
+    # put the head elsewhere, so the truth measures where it hovers and the aim is moved until it is there.
+    goal = hover.copy()
+    for attempt in range(HOVER_ATTEMPTS):
+        q_cmd = aim(sim, side, goal)
+        sim.start_trajectory(plan(names, sim.commanded[idx], [1.0 if attempt == 0 else 0.3], [q_cmd]))
+        sim.advance((1.0 if attempt == 0 else 0.3) + settle)
+        miss = hover - sim.true_beater_head(side)
+        if float(np.linalg.norm(miss)) < HOVER_TOLERANCE:
+            break
+        goal = goal + miss
     reach = sim.instrument.hover_height - nm.BEATER_HEAD_RADIUS + sim.instrument.give
     lever = max(float(np.linalg.norm(sim.true_beater_head(side) - _wrist(sim, side))), 1e-3)
     down = q_cmd.copy()
