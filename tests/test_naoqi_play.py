@@ -36,8 +36,17 @@ def notes_of(lines: list[str]) -> list[tuple[str, str]]:
 
 
 @pytest.fixture()
-def virtual_nao():
-    proc, url = start_virtual_nao(extra=["--speech-rate", "0"])
+def twin(tmp_path):
+    """The world the robot's models describe: these tests are of libqi's path, not of the lab's errors (a NAO
+    client uses the key-frame set's calibration, as it has no other)."""
+    path = tmp_path / "twin.toml"
+    path.write_text('realism = "twin"\n')
+    return str(path)
+
+
+@pytest.fixture()
+def virtual_nao(twin):
+    proc, url = start_virtual_nao(twin, extra=["--speech-rate", "0"])
     room_session = qi.Session()
     room_session.connect(url)
     yield proc, url, room_session.service("NaoGuideSimulation")
@@ -47,9 +56,9 @@ def virtual_nao():
     proc.wait(timeout=10)
 
 
-def test_play_through_libqi_gets_every_note_right_as_in_process(virtual_nao):
+def test_play_through_libqi_gets_every_note_right_as_in_process(virtual_nao, twin):
     _, url, room = virtual_nao
-    local_out, local_err = nao_guide("play", SONG).communicate(timeout=120)  # the embedded simulation
+    local_out, local_err = nao_guide("play", SONG, "--scenario", twin).communicate(timeout=120)  # embedded
     assert "played 17 of 17 strikes" in local_out, local_err
     client = nao_guide("play", SONG, "--robot", url)
     assert client.stdout is not None
