@@ -3,6 +3,7 @@
 import json
 import os
 import shutil
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -193,3 +194,26 @@ def test_key_frames_are_written_as_ordinary_files(tmp_path, shipped):
     os.umask(umask)
     assert path.stat().st_mode & 0o777 == 0o666 & ~umask
     assert [p.name for p in path.parent.iterdir()] == ["a.png"]
+
+
+# --- the held-out room ------------------------------------------------------------------------------------
+ROOM = Path(__file__).resolve().parents[1] / "nao_guide" / "data" / "keyframe_room.toml"
+
+
+def test_the_shipped_set_was_captured_in_a_room_no_test_or_benchmark_evaluates_in(shipped):
+    from nao_guide.bench.demo import random_scenario
+    from nao_guide.bench.play import Conditions, trial_scenario
+    from nao_guide.robot.sim.scenario import load_scenario
+
+    room = load_scenario(ROOM)
+    assert room.realism == "lab" and room.scene.seed is not None and room.instrument.height != 0.0
+    held_out = {room.seed, room.scene.seed}
+    assert not held_out & {0, *range(1, 100)}  # the seeds tests use
+    for seed in range(3):  # the benchmarks' own seeds draw other rooms, however many trials they run
+        assert not held_out & {trial_scenario(i, seed, Conditions())[0].seed for i in range(1200)}
+        assert not held_out & {random_scenario(i, seed).seed for i in range(200)}
+    literals = {str(s) for s in held_out}
+    for test_file in Path(__file__).parent.glob("test_*.py"):
+        text = test_file.read_text()
+        assert not any(lit in text for lit in literals), f"{test_file.name} evaluates in the key-frame room"
+    assert shipped.calibration.name.startswith("calibrated")  # the capturing robot's, measured in its room

@@ -36,6 +36,11 @@ THESIS_LIGHTING = (
 """The thesis' ten key-frames (section 4.1.1): a lamp from each side, the same with daylight, overhead, dark."""
 
 
+SETTLE_FRAMES = 12
+"""Frames taken and let go after the light changes, so auto exposure and white balance have settled (each
+frame corrects 30 % of the exposure's error: 0.7^12 leaves 1.4 %)."""
+
+
 def true_corners(sim: Simulation, image: CameraImage) -> np.ndarray:
     """Where the four corner key-points are in a frame, from the true instrument and camera poses."""
     model = rendered_calibration(sim.scenario.camera, sim.scenario.seed).camera_model()
@@ -57,7 +62,8 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
         kset = new_keyframe_set(folder, calibration, sim.instrument)
         for i, name in enumerate(lighting, start=1):
             sim.apply_lighting(resolve_lighting(Lighting(preset=name)))
-            image = robot.camera_image()
+            for _ in range(SETTLE_FRAMES):  # a person waits for the picture to settle before taking it
+                image = robot.camera_image()
             corners = true_corners(sim, image)
             if not np.all(np.isfinite(corners)) or not np.all(model.inside(corners)):
                 raise ValueError(f"the instrument's corners are not all in view under '{name}': place it inside "
