@@ -168,8 +168,10 @@ def test_the_real_app_in_the_simulation_by_script(tmp_path: Path) -> None:
     import os
 
     env = {**os.environ, "XDG_DATA_HOME": str(tmp_path / "data")}
-    run = subprocess.run([sys.executable, "-m", "nao_guide", "--script", str(script)], capture_output=True,
-                         text=True, timeout=400, env=env)
+    twin = tmp_path / "twin.toml"  # the app's flow is under test here, not the lab's errors (issue 13 earns those)
+    twin.write_text('realism = "twin"\n')
+    run = subprocess.run([sys.executable, "-m", "nao_guide", "--script", str(script), "--scenario", str(twin)],
+                         capture_output=True, text=True, timeout=400, env=env)
     assert run.returncode == 0, run.stdout + run.stderr
     said = [line for line in run.stdout.splitlines() if line.startswith("robot: ")]
     assert any("good position" in s for s in said) and any("aim is good" in s for s in said), said

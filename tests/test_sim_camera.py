@@ -11,10 +11,13 @@ import numpy as np
 import pytest
 
 from nao_guide.core import nao_model as nm
+from nao_guide.core.frames import apply
 from nao_guide.core.vision.calibration import nominal_calibration
+from nao_guide.robot.sim.aim import aim
 from nao_guide.robot.sim.camera_effects import CameraEffectsPipeline
 from nao_guide.robot.sim.camera_lens import rendered_calibration, true_intrinsics
 from nao_guide.robot.sim.camera_sensor import RGB_LUMA, decode_table
+from nao_guide.robot.sim.object_motion import MAX_SAMPLES as MAX_OBJECT_SAMPLES
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import (
     LAB_CAMERA,
@@ -215,6 +218,35 @@ def test_rolling_shutter_shows_the_bottom_rows_as_the_head_will_be(sim):
 
     assert diff(skewed, later, bottom) < 0.5 * diff(base, later, bottom)
     assert diff(skewed, base, top) > diff(skewed, base, slice(H // 2 - 10, H // 2 + 10))
+
+
+def test_a_swinging_beater_is_smeared_and_a_still_scene_is_rendered_once():
+    """Object motion blur: a beater flicked by WristYaw during a 10 ms exposure leaves a trail against the bars;
+    the rest of the frame (and the whole frame with the arm still) is one rendering."""
+    scenario = with_overrides(default_scenario("twin"), camera__motion_blur=True, camera__exposure_ms=10.0)
+    s = Simulation(scenario)
+    try:
+        hover = apply(s.true_instrument_pose(), s.instrument.hover_point(4))
+        s.set_true_joint_angles(nm.arm_joint_names(nm.Side.LEFT), aim(s, nm.Side.LEFT, hover))
+        s.data.qvel[:] = 0.0
+        mujoco.mj_forward(s.model, s.data)
+        motion = s.object_motion
+        assert motion.earlier_states(s.data, 0.010) == []  # still: nothing to render again
+        still = s.render_clean().astype(float)
+        s.data.qvel[s.model.joint("LWristYaw").dofadr[0]] = 8.0  # a strike's flick, rad/s
+        mujoco.mj_forward(s.model, s.data)
+        blur = motion.blur_px(s.data, 0.010)
+        assert 3.0 < blur < 60.0
+        earlier = motion.earlier_states(s.data, 0.010)
+        assert 1 <= len(earlier) <= MAX_OBJECT_SAMPLES - 1
+        moved = np.abs(s.render_clean(earlier[-1]).astype(float) - still).max(axis=2) > 30
+        head_px = s.true_beater_head(nm.Side.LEFT)
+        assert moved.sum() > 50  # the beater drew somewhere else at the exposure's start
+        ys, xs = np.nonzero(moved)
+        assert xs.max() - xs.min() < W // 2 and ys.max() - ys.min() < H // 2, head_px  # only the beater moved
+        assert motion.blur_px(s.data, 0.020) == pytest.approx(2 * blur)  # longer exposure, longer trail
+    finally:
+        s.close()
 
 
 # --- lens ---------------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -37,6 +37,7 @@ from nao_guide.robot.sim.scenario import (
     resolve_lighting,
     with_overrides,
 )
+from nao_guide.robot.sim.self_calibration import robot_calibration
 from nao_guide.robot.sim.world import VISITOR_DROP_X, VISITOR_DROP_Y, VISITOR_DROP_YAW, Simulation
 
 SUCCESS_MM = 10.0
@@ -150,7 +151,9 @@ def _sample_pose(rng: np.random.Generator, region: str, c: Conditions, z: float)
                            rng.uniform(-a.yaw_tolerance, a.yaw_tolerance))
 
 
-def _jittered_lighting(rng: np.random.Generator, preset: str, c: Conditions) -> Lighting:
+def _jittered_lighting(rng: np.random.Generator, preset: str, c: Conditions, base: Lighting) -> Lighting:
+    """The preset's lamp, turned, tinted and dimmed a little at random; the base scenario's kind of lamp (a
+    lab's spot) and bar finish stay."""
     p = LIGHT_PRESETS_TABLE[preset]
     d = np.array(p.direction, float)
     d /= np.linalg.norm(d)
@@ -163,9 +166,9 @@ def _jittered_lighting(rng: np.random.Generator, preset: str, c: Conditions) -> 
     warm = rng.uniform(*c.warmth)
     colour = (1.0, float(np.clip(0.93 - 0.05 * warm, 0, 1)), float(np.clip(0.88 - 0.12 * warm, 0, 1)))
     daylight = rng.uniform(*c.daylight) if p.daylight > 0 else 0.0
-    return Lighting(preset=preset, direction=(float(d[0]), float(d[1]), float(d[2])),
-                    intensity=float(min(3.0, p.intensity * rng.uniform(*c.intensity_scale))), colour=colour,
-                    ambient=float(min(1.0, p.ambient * rng.uniform(*c.ambient_scale))), daylight=daylight)
+    return replace(base, preset=preset, direction=(float(d[0]), float(d[1]), float(d[2])),
+                   intensity=float(min(3.0, p.intensity * rng.uniform(*c.intensity_scale))), colour=colour,
+                   ambient=float(min(1.0, p.ambient * rng.uniform(*c.ambient_scale))), daylight=daylight)
 
 
 def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] | None) -> dict[str, object]:
@@ -279,6 +282,7 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
                                   scene__count=int(rng.integers(c.clutter[0], c.clutter[1] + 1)),
                                   camera__noise=float(rng.uniform(*c.noise)), camera__blur=float(rng.uniform(*c.blur)),
                                   camera__exposure=float(rng.uniform(*c.exposure)))
+        detector.calibration = robot_calibration(scenario)  # this world's robot, as `nao-guide calibrate` made it
         sim = Simulation(scenario)
         robot = SimRobot(sim)
         try:
@@ -286,7 +290,8 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
                 T = instrument_pose(float(rng.uniform(*VISITOR_DROP_X)), float(rng.uniform(-1, 1) * VISITOR_DROP_Y),
                                     ACCEPTED.nominal_height, float(rng.uniform(-1, 1) * VISITOR_DROP_YAW))
                 sim.set_instrument_pose(T)
-                sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, BENCH_PRESETS[i % len(BENCH_PRESETS)], c)))
+                preset = BENCH_PRESETS[i % len(BENCH_PRESETS)]
+                sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
                 frame = robot.camera_image()
                 outcomes.append(_timed(detector, T, detector.detect, frame)[0])
                 i += 1
@@ -343,6 +348,12 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
         scenario = with_overrides(base, seed=world_seed, scene__count=clutter, scene__seed=world_seed,
                                   camera__noise=noise, camera__blur=blur, camera__exposure=expo,
                                   instrument__height=height)
+        calibration = robot_calibration(scenario)  # this world's robot, as `nao-guide calibrate` measured it
+        for detector in detectors.values():
+            detector.calibration = calibration
+        calibration = robot_calibration(scenario)  # this world's robot, as `nao-guide calibrate` measured it
+        for detector in detectors.values():
+            detector.calibration = calibration
         sim = Simulation(scenario)
         robot = SimRobot(sim)
         try:
@@ -352,7 +363,7 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                 trial = Trial(i, regions[i], preset, T, clutter, noise, blur, expo, height)
                 rec.trials.append(trial)
                 sim.set_instrument_pose(T)
-                sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c)))
+                sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
                 frame = robot.camera_image()
                 tracker = InstrumentTracker(detectors["primary"])
                 primary, _ = _timed(detectors["primary"], T, tracker.update, frame)

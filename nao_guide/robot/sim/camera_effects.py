@@ -76,6 +76,11 @@ class CameraEffectsPipeline:
     def distortion(self) -> np.ndarray:
         return distortion_coefficients(self.effects)
 
+    def exposure_s(self) -> float:
+        """How long the frame being taken now is exposed, s (0: an instantaneous snapshot, no motion blur)."""
+        e = self.effects
+        return self.control.exposure_ms / 1000.0 if e.sensor_effects_on and e.motion_blur else 0.0
+
     @property
     def _moves(self) -> bool:
         """Whether the camera's motion during the frame shows (motion blur or a rolling shutter)."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -58,13 +58,15 @@ def calibrate_in_simulation(sim: Simulation, robot: Robot, views: int, seed: int
 
 
 def camera_identity(scenario: Scenario) -> str:
-    """Which simulated camera this is, as a robot's serial number would say: its settings, and its seed when
-    the settings let each robot's camera differ (an intrinsics spread). Two scenarios with the same identity
-    have the same camera, so one calibration serves both."""
+    """Which simulated camera this is, as a robot's serial number would say: its lens and intrinsics settings,
+    and its seed when those let each robot's camera differ (an intrinsics spread). Two scenarios with the same
+    identity have the same camera geometry, so one calibration serves both (noise or exposure do not change
+    where a point is imaged)."""
     camera = scenario.camera
     own = camera.focal_error_pct != 0.0 or camera.principal_error_px != 0.0
-    key = {"version": CACHE_VERSION, "camera": asdict(camera), "seed": scenario.seed if own else None}
-    return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    key = {"version": CACHE_VERSION, "distortion": camera.distortion, "focal_error_pct": camera.focal_error_pct,
+           "principal_error_px": camera.principal_error_px, "seed": scenario.seed if own else None}
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def robot_calibration(scenario: Scenario, views: int = DEFAULT_VIEWS, cache_dir: Path | None = None,

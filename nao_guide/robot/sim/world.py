@@ -26,6 +26,7 @@ from nao_guide.robot.sim.body_xml import draw_body
 from nao_guide.robot.sim.camera_effects import CameraEffectsPipeline
 from nao_guide.robot.sim.hits import HitDetector, HitEvent
 from nao_guide.robot.sim.motors import Motors
+from nao_guide.robot.sim.object_motion import ObjectMotion
 from nao_guide.robot.sim.scenario import Grip, LightSetup, Scenario, default_scenario, resolve_lighting
 
 SPOT, DIRECTIONAL = mujoco.mjtLightType.mjLIGHT_SPOT, mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
@@ -109,6 +110,8 @@ class Simulation:
         self._head_touch_pending = False
         self._renderer: mujoco.Renderer | None = None
         self._effects = CameraEffectsPipeline(sc.camera, sc.seed, self.model)
+        self.object_motion = ObjectMotion(m, self._camera_id, list(self._head_site.values()),
+                                           float(self._effects.K[0, 0]))
         self.apply_lighting(resolve_lighting(sc.lighting))
         self.set_instrument_pose(initial_instrument_pose(sc))
         for side in nm.SIDES:
@@ -368,8 +371,19 @@ class Simulation:
         return self._renderer.render()
 
     def render_camera(self, state: mujoco.MjData | None = None) -> np.ndarray:
-        """What the bottom camera delivers: BGR uint8 with noise, blur, exposure and lens distortion."""
-        return self._effects.apply(self.render_clean(state), self.data if state is None else state)
+        """What the bottom camera delivers: BGR uint8 with noise, blur, exposure and lens distortion; a beater
+        swinging during the exposure is smeared along its path (robot/sim/object_motion.py)."""
+        now = self.data if state is None else state
+        rgb = self.render_clean(now)
+        exposure = self._effects.exposure_s()
+        if exposure > 0.0:
+            earlier = self.object_motion.earlier_states(now, exposure)
+            if earlier:
+                acc = rgb.astype(np.float32)
+                for past in earlier:
+                    acc += self.render_clean(past)
+                rgb = (acc * np.float32(1.0 / (len(earlier) + 1)) + np.float32(0.5)).astype(np.uint8)
+        return self._effects.apply(rgb, now)
 
     def render_view(self, lookat: tuple[float, float, float] = (0.18, 0.0, 0.0), distance: float = 0.9,
                     azimuth: float = 200.0, elevation: float = -35.0) -> np.ndarray:
