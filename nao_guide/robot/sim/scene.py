@@ -33,6 +33,12 @@ N_LIGHTS = 4
 LAMP_NUMQUADS = 8
 """MuJoCo lights per vertex, and a box face is numquads x numquads quads (4 by default): a spot lamp's
 hot spot and a polished bar's highlight need finer faces than even light does."""
+SHADOW_SIZE = 4096
+"""Shadow map texels a side for a far (directional) lamp."""
+LAMP_SHADOW_SIZE = 2048
+"""... and for a point or spot lamp, whose perspective shadow map costs about twice as much to draw at the same
+size on a software renderer (a lab frame at 4096: 2.0x the directional one; at 2048: about 1.45x). Its cone
+spans about 1.7 m at the table, so a texel is under 1 mm there: the arms' shadows stay sharp."""
 FELT_THICKNESS = 0.003
 PIN_RADIUS = 0.0015
 PIN_ABOVE_BAR = 0.003
@@ -134,22 +140,23 @@ def build_mjcf(instrument: Instrument, grips: dict[nm.Side, Grip], height_offset
         assets[f"print{k}.png"] = tex.png(tex.printed_pattern(seed + 100 + k))
 
     fine = lighting.local_lamp or lighting.bar_finish != "matte"
-    parts = [_header(fine), _assets_xml(instrument, clutter, lighting), "<worldbody>", _room_xml(), _lights_xml(),
-             _table_xml(instrument, height_offset), _instrument_xml(instrument, contacts), _robot_xml(grips, body),
+    parts = [_header(fine, lighting.local_lamp), _assets_xml(instrument, clutter, lighting), "<worldbody>",
+             _room_xml(), _lights_xml(), _table_xml(instrument, height_offset), _instrument_xml(instrument, contacts), _robot_xml(grips, body),
              _clutter_xml(clutter), _checkerboard_xml(), "</worldbody>", _actuators_xml(body), _contact_xml(),
              "</mujoco>"]
     return "\n".join(parts), assets
 
 
-def _header(fine_faces: bool = False) -> str:
+def _header(fine_faces: bool = False, local_lamp: bool = False) -> str:
     w, h = nm.IMAGE_WIDTH, nm.IMAGE_HEIGHT
     quads = f' numquads="{LAMP_NUMQUADS}"' if fine_faces else ""
+    shadow = LAMP_SHADOW_SIZE if local_lamp else SHADOW_SIZE
     return f"""<mujoco model="nao-guide">
 <compiler angle="radian" autolimits="true"/>
 <option timestep="{TIMESTEP}" integrator="implicitfast" cone="elliptic" noslip_iterations="0"/>
 <visual>
   <global offwidth="{w}" offheight="{h}"/>
-  <quality shadowsize="4096" offsamples="4"{quads}/>
+  <quality shadowsize="{shadow}" offsamples="4"{quads}/>
   <headlight ambient="0.3 0.3 0.3" diffuse="0 0 0" specular="0 0 0"/>
   <map znear="0.005" zfar="20"/>
 </visual>"""
