@@ -141,9 +141,9 @@ def build_mjcf(instrument: Instrument, grips: dict[nm.Side, Grip], height_offset
 
     fine = lighting.local_lamp or lighting.bar_finish != "matte"
     parts = [_header(fine, lighting.local_lamp), _assets_xml(instrument, clutter, lighting), "<worldbody>",
-             _room_xml(), _lights_xml(), _table_xml(instrument, height_offset), _instrument_xml(instrument, contacts), _robot_xml(grips, body),
-             _clutter_xml(clutter), _checkerboard_xml(), "</worldbody>", _actuators_xml(body), _contact_xml(),
-             "</mujoco>"]
+             _room_xml(), _lights_xml(), _table_xml(instrument, height_offset), _instrument_xml(instrument, contacts),
+             _robot_xml(grips, body), _clutter_xml(clutter), _checkerboard_xml(), "</worldbody>",
+             _actuators_xml(body), _contact_xml(), "</mujoco>"]
     return "\n".join(parts), assets
 
 
