@@ -28,9 +28,14 @@ def kset():
     return load_keyframe_set("default")
 
 
+TWIN_CAMERA = rendered_calibration(default_scenario("twin").camera, 0)
+"""The twin's camera (the datasheet's, no lens): the worlds here. The key-frames were taken by another robot
+in another room, so the set's own calibration is that robot's, not this one's."""
+
+
 @pytest.fixture(scope="module")
 def ours(kset, cache):
-    detector = InstrumentDetector.from_set(kset, cache_dir=cache)
+    detector = InstrumentDetector.from_set(kset, TWIN_CAMERA, cache_dir=cache)
     detector.prepare_views()  # as the guide does at start-up: results must not depend on which test runs first
     return detector
 
@@ -75,7 +80,8 @@ def test_pose_matches_the_truth_within_two_millimetres(world, ours, label, T, pr
 
 def test_the_thesis_pipeline_runs_on_the_same_frame(world, kset, cache):
     T = instrument_pose(ACCEPTED.nominal_x, 0.005, Z, math.radians(2))
-    det = InstrumentDetector.from_set(kset, config=PIPELINES["thesis"], cache_dir=cache).detect(frame_at(world, T))
+    thesis = InstrumentDetector.from_set(kset, TWIN_CAMERA, PIPELINES["thesis"], cache_dir=cache)
+    det = thesis.detect(frame_at(world, T))
     err_mm, _ = errors(det, T)
     assert err_mm < 10.0
     assert det.quality.matches >= 25
@@ -159,7 +165,7 @@ def test_tracking_falls_back_to_detection_when_the_instrument_is_taken_away_and_
 
 
 def test_a_new_light_is_learned_as_a_key_frame_and_helps(world, kset, cache, tmp_path):
-    detector = InstrumentDetector.from_set(kset.only("overhead"), cache_dir=cache)
+    detector = InstrumentDetector.from_set(kset.only("overhead"), TWIN_CAMERA, cache_dir=cache)
     learner = KeyFrameLearner(detector, tmp_path / "learned")
     sim, robot = world
     T = instrument_pose(0.205, 0.004, Z, math.radians(2))
@@ -173,7 +179,7 @@ def test_a_new_light_is_learned_as_a_key_frame_and_helps(world, kset, cache, tmp
     after = detector.detect(robot.camera_image())
     assert after.quality.keyframe == new.image and after.quality.inliers > 2 * before.quality.inliers
     assert learner.consider(robot.camera_image(), after) is None  # that light is known now
-    reloaded = KeyFrameLearner(InstrumentDetector.from_set(kset.only("overhead"), cache_dir=cache),
+    reloaded = KeyFrameLearner(InstrumentDetector.from_set(kset.only("overhead"), TWIN_CAMERA, cache_dir=cache),
                                tmp_path / "learned")
     assert [f.image for f in reloaded.added] == [new.image]
     with pytest.raises(ValueError, match="shipped"):
