@@ -51,12 +51,15 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
                           lighting: Sequence[str] = THESIS_LIGHTING, T_torso_instrument: np.ndarray | None = None,
                           progress: Callable[[str], None] | None = None) -> KeyFrameSet:
     """One key-frame per lighting preset with the instrument at `T_torso_instrument` (default: the middle of
-    the accepted region), annotated from the truth, saved into `folder` (created or extended)."""
+    the accepted region, on the scenario's table), annotated from the truth, saved into `folder` (created or extended)."""
     say = progress or (lambda _m: None)
     sim = Simulation(scenario or default_scenario())
     robot = SimRobot(sim)
     try:
-        sim.set_instrument_pose(ACCEPTED.nominal_pose() if T_torso_instrument is None else T_torso_instrument)
+        if T_torso_instrument is None:  # the middle of the accepted region, on this room's table
+            T_torso_instrument = ACCEPTED.nominal_pose()
+            T_torso_instrument[2, 3] += sim.scenario.instrument.height
+        sim.set_instrument_pose(T_torso_instrument)
         calibration = robot_calibration(sim.scenario, progress=say)  # the capturing robot's own, as an owner's
         model = calibration.camera_model()
         kset = new_keyframe_set(folder, calibration, sim.instrument)
