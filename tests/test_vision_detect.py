@@ -184,3 +184,16 @@ def test_a_new_light_is_learned_as_a_key_frame_and_helps(world, kset, cache, tmp
     assert [f.image for f in reloaded.added] == [new.image]
     with pytest.raises(ValueError, match="shipped"):
         KeyFrameLearner(detector, kset.folder)
+
+
+def test_the_thesis_solver_gives_no_pose_for_key_points_a_degenerate_homography_threw_away():
+    """A homography fitted to look-alike bars can map the five key-points onto one spot or far off the image:
+    the thesis' solvePnP then has no pose to give, and must say so rather than raise (bench vision met one)."""
+    from nao_guide.core.instrument import load_instrument
+    from nao_guide.core.vision.calibration import thesis_calibration
+    from nao_guide.core.vision.pose import pose_from_keypoints
+
+    keypoints = load_instrument().keypoints
+    v5 = thesis_calibration("v5")
+    assert pose_from_keypoints(keypoints, np.tile([[320.0, 240.0]], (len(keypoints), 1)), v5) is None
+    assert pose_from_keypoints(keypoints, np.array([[1e6 * i, 0.0] for i in range(len(keypoints))]), v5) is None

@@ -120,13 +120,20 @@ def pose_from_plane_points(points_xy: np.ndarray, image_px: np.ndarray, calibrat
     return PlanePose(T, float(np.sqrt(np.mean(err[used] ** 2))), used)
 
 
+FAR_OFF_PX = 1e5
+"""Key-points a homography maps this far off the image are no view of the instrument (a degenerate fit)."""
+
+
 def pose_from_keypoints(keypoints_xyz: np.ndarray, image_px: np.ndarray, calibration: Calibration) -> PlanePose | None:
     """The thesis' solver: solvePnP ITERATIVE on the five key-points."""
     obj = np.asarray(keypoints_xyz, np.float64).reshape(-1, 3)
     img = np.asarray(image_px, np.float64).reshape(-1, 1, 2)
-    if not np.all(np.isfinite(img)):
+    if not np.all(np.isfinite(img)) or np.abs(img).max() > FAR_OFF_PX:
         return None
-    ok, rvec, tvec = cv2.solvePnP(obj, img, calibration.K, calibration.distortion, flags=cv2.SOLVEPNP_ITERATIVE)
+    try:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, calibration.K, calibration.distortion, flags=cv2.SOLVEPNP_ITERATIVE)
+    except cv2.error:  # a degenerate homography's points (e.g. all on a line): no pose, as the thesis would fail
+        return None
     if not ok:
         return None
     T = to_transform(rvec, tvec)
