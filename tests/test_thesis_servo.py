@@ -149,7 +149,10 @@ def test_bench_play_reports_the_thesis_servo_beside_ours() -> None:
     """One trial of four notes: the JSON keeps its keys and adds the thesis' servo's correct rate, by
     profile, and its looks per arm."""
     conditions = Conditions(profiles=("v6",), max_grip_mm=5.0, realism="twin")
-    trials = run_trials(1, 0, conditions, lambda _m: None, pieces=[FOUR_NOTES])
+    kept: list[int] = []
+    trials = run_trials(1, 0, conditions, lambda _m: None, pieces=[FOUR_NOTES],
+                        after_trial=lambda done: kept.append(len(done)))
+    assert kept == [1]  # a long run's figures are kept after every trial
     summary = summarize(trials, None, conditions, 0, 0.0)
     for key in ("correct_rate", "servo_iterations", "without_servo", "without_servo_grip_right", "by_profile"):
         assert key in summary

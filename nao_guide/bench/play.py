@@ -22,6 +22,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,7 @@ from nao_guide.core.music.songs import Song, SongLibrary, parse_song
 from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
 from nao_guide.core.player import TooFast, Unplayable, plan_song
 from nao_guide.core.vision.beater import HOUGH, OURS, detect_heads, sphere_features
+from nao_guide.headless import write_json
 from nao_guide.performer import DEFAULT_PLAY, PerformanceReport, Performer, PlayConfig
 from nao_guide.robot.sim.realism import DEFAULT_REALISM, Realism
 from nao_guide.robot.sim.robot import SimRobot
@@ -174,9 +176,11 @@ def _summary(score: Score, reports: list[PerformanceReport], performer: Performe
 
 
 def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: Callable[[str], None],
-               notes: int = 0, pieces: Sequence[Song] | None = None) -> list[Trial]:
+               notes: int = 0, pieces: Sequence[Song] | None = None,
+               after_trial: Callable[[list[Trial]], None] | None = None) -> list[Trial]:
     """`trials` trials, or (trials None) as many as it takes to play at least `notes` notes with servoing.
-    Each trial plays `pieces` (default: the scale and a shipped song, a different one each trial)."""
+    Each trial plays `pieces` (default: the scale and a shipped song, a different one each trial);
+    `after_trial(done)` is called after each one (to keep a long run's figures so far)."""
     knowledge = Knowledge.load()
     songs = _songs()
     out: list[Trial] = []
@@ -207,6 +211,8 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
                  f"{along['left']:+.0f}/{along['right']:+.0f} mm, {song.title}): servo {s['right']}/{s['notes']}, "
                  f"without {w['right']}/{w['notes']}, grip right without {g['right']}/{g['notes']}{thesis} "
                  f"({time.perf_counter() - t0:.0f} s)")
+        if after_trial is not None:
+            after_trial(out)
     return out
 
 
@@ -399,12 +405,20 @@ def summarize(trials: list[Trial], detection: dict[str, Any] | None, conditions:
 
 def run_play_benchmark(trials: int | None, seed: int = 0, detection_frames: int = 60,
                        conditions: Conditions = Conditions(), notes: int = 1200,
-                       progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Run the benchmark: `trials` sessions, or (None) until `notes` notes were played with servoing."""
+                       progress: Callable[[str], None] | None = None,
+                       json_path: Path | None = None) -> dict[str, Any]:
+    """Run the benchmark: `trials` sessions, or (None) until `notes` notes were played with servoing. With
+    `json_path`, the figures of the trials so far are written there after every trial (atomically), so a
+    run stopped early is not lost."""
     say = progress or (lambda _m: None)
     t0 = time.perf_counter()
     detection = measure_detection(detection_frames, seed, say) if detection_frames > 0 else None
-    results = run_trials(trials, seed, conditions, say, notes)
+
+    def keep(done: list[Trial]) -> None:
+        if json_path is not None:
+            write_json(json_path, summarize(done, detection, conditions, seed, time.perf_counter() - t0))
+
+    results = run_trials(trials, seed, conditions, say, notes, after_trial=keep)
     return summarize(results, detection, conditions, seed, time.perf_counter() - t0)
 
 

@@ -144,7 +144,7 @@ def _cmd_bench_play(args: argparse.Namespace) -> int:
     conditions = Conditions(profiles=profiles, max_grip_mm=args.max_grip, thesis_servo=not args.no_thesis_servo,
                             realism=args.realism)
     result = run_play_benchmark(args.trials, args.seed, args.detection_frames, conditions, args.notes,
-                                progress=progress_to_stderr)
+                                progress=progress_to_stderr, json_path=Path(args.json) if args.json else None)
     print_json(result, args.json)
     return 0
 
@@ -167,5 +167,6 @@ def register_bench(bench: Subparsers) -> None:
                    "NAO has) or ideal (every effect off); default: the world as before")
     p.add_argument("--detection-frames", type=int, default=60,
                    help="frames for the beater-head detection figures (0: skip)")
-    p.add_argument("--json", metavar="FILE", help="also write the JSON here")
+    p.add_argument("--json", metavar="FILE", help="also write the JSON here (after every trial, so a long run "
+                   "stopped early keeps its figures so far)")
     p.set_defaults(handler=_cmd_bench_play)

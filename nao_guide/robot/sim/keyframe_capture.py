@@ -51,7 +51,8 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
                           lighting: Sequence[str] = THESIS_LIGHTING, T_torso_instrument: np.ndarray | None = None,
                           progress: Callable[[str], None] | None = None) -> KeyFrameSet:
     """One key-frame per lighting preset with the instrument at `T_torso_instrument` (default: the middle of
-    the accepted region, on the scenario's table), annotated from the truth, saved into `folder` (created or extended)."""
+    the accepted region, on the scenario's table), annotated from the truth, saved into `folder` (created or
+    extended)."""
     say = progress or (lambda _m: None)
     sim = Simulation(scenario or default_scenario())
     robot = SimRobot(sim)
