@@ -84,3 +84,15 @@ def test_the_benches_build_their_trials_in_the_world_asked_for() -> None:
     assert plain_trial.realism == "twin" and not plain_trial.camera.yuv422
     assert lab_trial.beaters == plain_trial.beaters  # the same draws: only the world differs
     assert random_scenario(0, 0, "ideal").camera.noise == 0 and random_scenario(0, 0, "lab").sound.model == "soundfont"
+
+
+def test_sim_bench_measures_a_world_against_the_twin_turn_about() -> None:
+    """The lab's render budget (at most 1.5x today's) is measured beside the twin, frame for frame, so the
+    ratio does not depend on what else the machine is doing; `nao-guide sim bench` prints it."""
+    from nao_guide.bench.sim import run_sim_benchmark
+
+    lab = run_sim_benchmark(default_scenario("lab"), frames=2, seconds=0.1)
+    against = lab["against_twin"]
+    assert isinstance(against, dict) and against["twin_render_ms"] > 0
+    assert 0.5 < against["camera_frame_vs_twin_render"] < 10
+    assert run_sim_benchmark(default_scenario("twin"), frames=1, seconds=0.1)["against_twin"] is None

@@ -12,8 +12,7 @@ from nao_guide.core.frames import apply
 from nao_guide.core.kinematics.arms import default_bars
 from nao_guide.core.kinematics.trajectory import plan
 from nao_guide.robot.sim.aim import aim
-from nao_guide.robot.sim.robot import SimRobot
-from nao_guide.robot.sim.scenario import Scenario
+from nao_guide.robot.sim.scenario import Scenario, default_scenario
 from nao_guide.robot.sim.world import Simulation
 
 
@@ -24,18 +23,30 @@ def run_sim_benchmark(scenario: Scenario, frames: int = 60, seconds: float = 10.
     t0 = time.perf_counter()
     sim = Simulation(scenario)
     build_s = time.perf_counter() - t0
-    robot = SimRobot(sim)
-    sim.render_clean()  # the first frame creates the GL context: not part of the figure
-    clean, full = [], []
+    twin = Simulation(default_scenario("twin")) if scenario.realism != "twin" else None
+    # Today's world is rendered turn about with this one: the ratio holds however busy the machine is.
+    sim.render_camera()  # the first frame creates the GL context: not part of the figure
+    if twin is not None:
+        twin.render_camera()
+    clean: list[float] = []
+    full: list[float] = []
+    twin_clean: list[float] = []
+    twin_full: list[float] = []
     for i in range(frames):
-        t = time.perf_counter()
-        sim.render_clean()
-        clean.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        robot.camera_image()
-        full.append(time.perf_counter() - t)
+        for maybe, renders, frames_ in ((sim, clean, full), (twin, twin_clean, twin_full)):
+            if maybe is None:
+                continue
+            world: Simulation = maybe
+            t = time.perf_counter()
+            world.render_clean()
+            renders.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            world.render_camera()  # render and the camera's effects, without waiting for delivery
+            frames_.append(time.perf_counter() - t)
         if (i + 1) % 20 == 0:
             say(f"rendered {i + 1}/{frames} frames")
+    if twin is not None:
+        twin.close()
     # Physics: both arms sweep between two bars' hover points for `seconds` of simulated time.
     targets: dict[nm.Side, list[np.ndarray]] = {}
     for side in nm.SIDES:
@@ -65,4 +76,9 @@ def run_sim_benchmark(scenario: Scenario, frames: int = 60, seconds: float = 10.
         "physics_seconds": round(sim.time - start_sim, 3),
         "physics_real_time_factor": round((sim.time - start_sim) / wall, 2),
         "scene_build_s": round(build_s, 3),
+        "against_twin": None if not twin_clean else {
+            "twin_render_ms": ms(twin_clean)["median"],
+            "camera_frame_vs_twin_render": round(float(np.median(full) / np.median(twin_clean)), 3),
+            "camera_frame_vs_twin_camera_frame": round(float(np.median(full) / np.median(twin_full)), 3),
+        },
     }
