@@ -96,3 +96,12 @@ def test_sim_bench_measures_a_world_against_the_twin_turn_about() -> None:
     assert isinstance(against, dict) and against["twin_render_ms"] > 0
     assert 0.5 < against["camera_frame_vs_twin_render"] < 10
     assert run_sim_benchmark(default_scenario("twin"), frames=1, seconds=0.1)["against_twin"] is None
+
+
+def test_the_commands_default_to_the_lab_and_take_every_realism() -> None:
+    from nao_guide.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["bench", "play"]).realism == "lab"
+    assert parser.parse_args(["demo", "--random", "2"]).realism == "lab"
+    assert parser.parse_args(["bench", "play", "--realism", "twin"]).realism == "twin"

@@ -16,6 +16,8 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
+from nao_guide.robot.sim.realism import DEFAULT_REALISM, REALISMS
+
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
 
@@ -56,6 +58,8 @@ def register(sub: Subparsers) -> None:
     p.add_argument("--random", type=int, metavar="N", help="N random scenarios (visitor drop-off, lighting, "
                    "robot profile, grips) instead of one; prints a summary JSON")
     p.add_argument("--seed", type=int, default=0, help="seed of the random scenarios (default 0)")
-    p.add_argument("--realism", choices=("lab", "ideal"), help="--random: the world of the scenarios, lab (every "
-                   "effect a real NAO has) or ideal (every effect off); default: the world as before")
+    p.add_argument("--realism", choices=REALISMS, default=DEFAULT_REALISM,
+                   help="--random: the world of the scenarios: lab (every effect a real NAO has; the default),"
+                   " ideal (every effect off) or twin (the world the robot's own "
+                   "models describe, for testing one algorithm)")
     p.set_defaults(handler=_cmd_demo)

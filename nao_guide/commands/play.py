@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from nao_guide.commands.common import add_robot_argument, print_json, progress_to_stderr, robot_url_from_args
 from nao_guide.core.atomic import write_text_atomic
+from nao_guide.robot.sim.realism import DEFAULT_REALISM, REALISMS
 
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
@@ -163,8 +164,10 @@ def register_bench(bench: Subparsers) -> None:
                    help="beaters held off by up to this along the stick (default 25 mm)")
     p.add_argument("--no-thesis-servo", action="store_true",
                    help="skip the sessions with the thesis' servo (1 degree, then 1 mm a look, HoughCircles)")
-    p.add_argument("--realism", choices=("lab", "ideal"), help="the world of the trials: lab (every effect a real "
-                   "NAO has) or ideal (every effect off); default: the world as before")
+    p.add_argument("--realism", choices=REALISMS, default=DEFAULT_REALISM,
+                   help="the world of the trials: lab (every effect a real NAO has; the default),"
+                   " ideal (every effect off) or twin (the world the robot's own "
+                   "models describe, for testing one algorithm)")
     p.add_argument("--detection-frames", type=int, default=60,
                    help="frames for the beater-head detection figures (0: skip)")
     p.add_argument("--json", metavar="FILE", help="also write the JSON here (after every trial, so a long run "
