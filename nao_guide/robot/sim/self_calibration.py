@@ -72,15 +72,16 @@ def camera_identity(scenario: Scenario) -> str:
 def robot_calibration(scenario: Scenario, views: int = DEFAULT_VIEWS, cache_dir: Path | None = None,
                       progress: Callable[[str], None] | None = None) -> Calibration:
     """The calibration of the simulated robot of `scenario`: read from the cache, else measured in a world of
-    its own (the same robot and camera in front of an empty table, so the session's world is not disturbed)
-    and written there atomically."""
+    its own (the same robot, camera and room, so the session's own world is not disturbed) and written there
+    atomically."""
     from nao_guide.robot.sim.robot import SimRobot
     from nao_guide.robot.sim.world import Simulation
 
     identity = camera_identity(scenario)
-    path = (cache_dir or default_cache_dir()) / "calibration" / f"sim-{identity}-{views}.yaml"
-    if identity in _memo and cache_dir is None:
-        return _memo[identity]
+    name = f"sim-{identity}-{views}"
+    path = (cache_dir or default_cache_dir()) / "calibration" / f"{name}.yaml"
+    if name in _memo and cache_dir is None:
+        return _memo[name]
     if path.exists():
         calibration = load_calibration(path)
     else:
@@ -96,7 +97,7 @@ def robot_calibration(scenario: Scenario, views: int = DEFAULT_VIEWS, cache_dir:
         save_calibration(result.calibration, path, views=result.views)
         calibration = load_calibration(path)
     if cache_dir is None:
-        _memo[identity] = calibration
+        _memo[name] = calibration
     return calibration
 
 
