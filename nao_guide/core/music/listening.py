@@ -53,8 +53,10 @@ class ListeningConfig:
     band: float = 0.025
     """Half-width of a bar's band around its fundamental, as a share of the frequency (bars a semitone
     apart differ by 6 %)."""
-    min_gain_db: float = 15.0
-    """A bar sounded when its band gained at least this much over the room's noise in that band..."""
+    min_gain_db: float = 20.0
+    """A bar sounded when its band gained at least this much over the room's noise in that band (a stroke
+    gains 49-58 dB in the twin; a beater let down onto two bars at 2 mm/s gained 16 dB, and at 15 dB that
+    faint press counted as the note, right, while it had touched two bars)..."""
     second_ratio: float = 0.2
     """... and a second bar gaining at least this share of the loudest one's new energy sounded too."""
     attack_share: float = 0.1
