@@ -25,24 +25,21 @@ def run_sim_benchmark(scenario: Scenario, frames: int = 60, seconds: float = 10.
     build_s = time.perf_counter() - t0
     twin = Simulation(default_scenario("twin")) if scenario.realism != "twin" else None
     # Today's world is rendered turn about with this one: the ratio holds however busy the machine is.
-    sim.render_camera()  # the first frame creates the GL context: not part of the figure
-    if twin is not None:
-        twin.render_camera()
     clean: list[float] = []
     full: list[float] = []
     twin_clean: list[float] = []
     twin_full: list[float] = []
+    timed = [(sim, clean, full)] + ([(twin, twin_clean, twin_full)] if twin is not None else [])
+    for world, _, _ in timed:
+        world.render_camera()  # the first frame creates the GL context: not part of the figure
     for i in range(frames):
-        for maybe, renders, frames_ in ((sim, clean, full), (twin, twin_clean, twin_full)):
-            if maybe is None:
-                continue
-            world: Simulation = maybe
+        for world, renders, camera_frames in timed:
             t = time.perf_counter()
             world.render_clean()
             renders.append(time.perf_counter() - t)
             t = time.perf_counter()
             world.render_camera()  # render and the camera's effects, without waiting for delivery
-            frames_.append(time.perf_counter() - t)
+            camera_frames.append(time.perf_counter() - t)
         if (i + 1) % 20 == 0:
             say(f"rendered {i + 1}/{frames} frames")
     if twin is not None:

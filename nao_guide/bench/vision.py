@@ -351,9 +351,6 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
         calibration = robot_calibration(scenario)  # this world's robot, as `nao-guide calibrate` measured it
         for detector in detectors.values():
             detector.calibration = calibration
-        calibration = robot_calibration(scenario)  # this world's robot, as `nao-guide calibrate` measured it
-        for detector in detectors.values():
-            detector.calibration = calibration
         sim = Simulation(scenario)
         robot = SimRobot(sim)
         try:

@@ -16,6 +16,9 @@ POLISH = 40
 """Last iterations that only reach, so the level wish never costs accuracy."""
 DAMPING = 1e-3
 TOLERANCE = 1e-5
+FIRST_MOVE_S = 1.0
+CORRECTION_S = 0.3
+"""strike_bar's move to the bar, and each move that corrects it, s."""
 HOVER_ATTEMPTS = 5
 HOVER_TOLERANCE = 0.5e-3
 """strike_bar moves the aim until the true head hovers within this of the hover point (m), at most
@@ -125,8 +128,9 @@ def strike_bar(sim: Simulation, side: nm.Side, bar: int, down_time: float = 0.03
     goal = hover.copy()
     for attempt in range(HOVER_ATTEMPTS):
         q_cmd = aim(sim, side, goal)
-        sim.start_trajectory(plan(names, sim.commanded[idx], [1.0 if attempt == 0 else 0.3], [q_cmd]))
-        sim.advance((1.0 if attempt == 0 else 0.3) + settle)
+        duration = FIRST_MOVE_S if attempt == 0 else CORRECTION_S
+        sim.start_trajectory(plan(names, sim.commanded[idx], [duration], [q_cmd]))
+        sim.advance(duration + settle)
         miss = hover - sim.true_beater_head(side)
         if float(np.linalg.norm(miss)) < HOVER_TOLERANCE:
             break

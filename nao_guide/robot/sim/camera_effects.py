@@ -56,7 +56,7 @@ class CameraEffectsPipeline:
         """The camera matrix the renderer draws with (nominal_intrinsics' convention)."""
         self._model = model
         self._camera_id = -1 if model is None else model.camera(CAMERA_NAME).id
-        if model is not None and (effects.focal_error_pct or effects.principal_error_px):
+        if model is not None and effects.own_intrinsics:
             set_renderer_intrinsics(model, self._camera_id, self.K)
         size = (nm.IMAGE_WIDTH, nm.IMAGE_HEIGHT)
         self._maps: tuple[np.ndarray, np.ndarray] | None = None

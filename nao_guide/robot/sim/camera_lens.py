@@ -26,7 +26,7 @@ def true_intrinsics(effects: CameraEffects, seed: int) -> np.ndarray:
     """This robot's camera matrix (in nominal_intrinsics' convention): the datasheet's, with the focal length
     and principal point moved by seeded amounts up to the scenario's spread."""
     K = nm.nominal_intrinsics()
-    if effects.focal_error_pct == 0.0 and effects.principal_error_px == 0.0:
+    if not effects.own_intrinsics:
         return K
     focal, dx, dy = np.random.default_rng([seed, LENS_STREAM]).uniform(-1.0, 1.0, 3)
     K[0, 0] *= 1.0 + focal * effects.focal_error_pct / 100.0

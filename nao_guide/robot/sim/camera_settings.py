@@ -163,6 +163,11 @@ class CameraEffects:
         return THESIS_CALIBRATIONS.get(self.distortion)
 
     @property
+    def own_intrinsics(self) -> bool:
+        """Whether each robot's camera matrix differs from the datasheet's (drawn from the seed)."""
+        return self.focal_error_pct != 0.0 or self.principal_error_px != 0.0
+
+    @property
     def sensor_effects_on(self) -> bool:
         """Whether any image effect added in issue 12 is on (off: the image is made as it always was)."""
         return (self.yuv422 or self.auto_exposure or self.auto_white_balance or self.motion_blur

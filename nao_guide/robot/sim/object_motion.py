@@ -46,7 +46,8 @@ class ObjectMotion:
         self.focal_px = focal_px
         self._mask = np.ones(model.nv)
         self._mask[camera_chain_dofs(model, camera_id)] = 0.0
-        self._scratch = mujoco.MjData(model)
+        self._scratch = [mujoco.MjData(model) for _ in range(MAX_SAMPLES - 1)]
+        """The earlier instants' states, made once (a frame is rendered from them before they are reused)."""
 
     def blur_px(self, data: mujoco.MjData, exposure_s: float) -> float:
         """How far the fastest watched point moves across the image during the exposure, pixels."""
@@ -69,7 +70,7 @@ class ObjectMotion:
         states = []
         qvel = data.qvel * self._mask
         for k in range(1, n):
-            d = mujoco.MjData(self.model) if k > 1 else self._scratch
+            d = self._scratch[k - 1]
             d.qpos[:] = data.qpos
             d.mocap_pos[:], d.mocap_quat[:] = data.mocap_pos, data.mocap_quat
             mujoco.mj_integratePos(self.model, d.qpos, qvel, -exposure_s * k / (n - 1))

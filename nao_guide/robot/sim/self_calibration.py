@@ -63,9 +63,9 @@ def camera_identity(scenario: Scenario) -> str:
     identity have the same camera geometry, so one calibration serves both (noise or exposure do not change
     where a point is imaged)."""
     camera = scenario.camera
-    own = camera.focal_error_pct != 0.0 or camera.principal_error_px != 0.0
     key = {"version": CACHE_VERSION, "distortion": camera.distortion, "focal_error_pct": camera.focal_error_pct,
-           "principal_error_px": camera.principal_error_px, "seed": scenario.seed if own else None}
+           "principal_error_px": camera.principal_error_px,
+           "seed": scenario.seed if camera.own_intrinsics else None}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
 
 
