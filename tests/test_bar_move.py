@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,8 @@ from nao_guide.core.kinematics.bar_move import (
     DEFAULT_MOVE,
     BarMove,
     BarSurface,
+    MoveConfig,
+    clearance,
     follow,
     lift_by_shoulder,
     plan_bar_move,
@@ -111,3 +115,44 @@ def test_planned_moves_touch_nothing_in_the_simulation_where_a_plain_fast_move_d
         assert touches(side, a, np.array([0.5 * duration, duration]), np.vstack([middle, qb]))
     finally:
         robot.close()
+
+
+def test_follow_is_the_servo_models_stepped_one_step_at_a_time() -> None:
+    """The filter form of `follow` is the semi-implicit Euler steps it stands for."""
+    names = arm_joint_names(Side.RIGHT)
+    start = np.radians([70.0, -30.0, 100.0, 60.0, -70.0])
+    trajectory = Trajectory(names, np.array([0.0, 0.08, 0.2]),
+                            np.vstack([start, start + np.radians(6.0), start - np.radians(4.0)]))
+    dt = 5e-4
+    grid = np.arange(0.0, 0.3 + dt, dt)
+    w = np.array([ARM_SERVOS[n[1:]].frequency for n in names])
+    c = 2.0 * np.array([ARM_SERVOS[n[1:]].damping for n in names]) * w
+    theta, speed, stepped = start.copy(), np.zeros(len(names)), []
+    for t in grid:
+        stepped.append(theta)
+        speed = speed + dt * (w * w * (trajectory.sample(float(t)) - theta) - c * speed)
+        theta = theta + dt * speed
+    assert follow(names, trajectory, grid, dt) == pytest.approx(np.array(stepped), abs=1e-10)
+
+
+def test_a_head_starting_low_gets_the_move_trying_every_candidate_would_give(nominal) -> None:  # type: ignore[no-untyped-def]
+    """After a strike the head starts closer to the bars than `clearance`: no path can clear them by more
+    than its start does, so the search stops at the first candidate that clear. Its answer is the one that
+    trying every duration and lift, one at a time, gives: the first of those that clears most."""
+    T, targets = nominal
+    side, a, b = Side.LEFT, 2, 4
+    low = lift_by_shoulder(head(side), targets[a].q(side), -0.005)
+    bars = surfaces(T, targets, a, b)
+    assert 0.0 < clearance(head_position(side, low)[None, :], bars) < DEFAULT_MOVE.clearance
+
+    def planned(config: MoveConfig) -> BarMove:
+        return plan_bar_move(side, head(side), low, targets[b].q(side), bars, targets[b].normal, config)
+
+    lifts = np.arange(DEFAULT_MOVE.lift, DEFAULT_MOVE.max_lift + 1e-9, DEFAULT_MOVE.lift_step)
+    each = [planned(replace(DEFAULT_MOVE, durations=(d,), lift=float(h), max_lift=float(h)))
+            for d in DEFAULT_MOVE.durations for h in lifts]
+    best = max(range(len(each)), key=lambda k: (each[k].clearance, -k))
+    move = planned(DEFAULT_MOVE)
+    assert move.clearance < DEFAULT_MOVE.clearance
+    assert (move.lift, move.times.tolist(), move.clearance) == (each[best].lift, each[best].times.tolist(),
+                                                                each[best].clearance)

@@ -62,3 +62,15 @@ def test_quaternion_of_a_rotation_is_mujocos() -> None:
         got = quaternion_wxyz(R)
         assert abs(np.linalg.norm(got) - 1.0) < 1e-12
         np.testing.assert_allclose(got * np.sign(got @ want), want, atol=1e-12)
+
+
+@given(st.lists(st.floats(-2, 2), min_size=2, max_size=2), st.floats(0.001, 0.5),
+       st.lists(st.floats(-0.1, 1.2), min_size=1, max_size=20))
+def test_sampling_many_times_at_once_is_sampling_each(goal, t, shares):
+    traj = plan(["LWristYaw", "LElbowRoll"], np.array([0.0, -0.5]), [t, 2 * t], [goal, [0.0, -0.5]])
+    times = np.array(shares) * traj.duration
+    q, v = traj.sample_many(times)
+    for k, s in enumerate(times):
+        q1, v1 = traj.sample_with_velocity(float(s))
+        assert q[k] == pytest.approx(q1, abs=1e-12)
+        assert v[k] == pytest.approx(v1, abs=1e-9)

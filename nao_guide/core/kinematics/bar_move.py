@@ -39,6 +39,9 @@ safe side for clearing the bars. A real NAO's are to be identified the same way.
 SPEED_ROUNDING = 1.001
 """A move stretched to the joints' top speed is stretched this much more (rounding must not exceed it)."""
 
+CEILING_ROUNDING = 1e-9
+"""A path's gap (m) within this of the gap where it starts is taken as equal (rounding of the vectorised sums)."""
+
 SHOULDER_PITCH = 0
 """Index of ShoulderPitch in an arm's joint vector: the thesis' joint for height."""
 
@@ -121,19 +124,22 @@ def lift_by_shoulder(head: Head, q: np.ndarray, height: float) -> np.ndarray:
 
 
 def follow(names: Sequence[str], trajectory: Trajectory, times: np.ndarray, dt: float) -> np.ndarray:
-    """The joints' angles at `times` as they follow `trajectory` through their servo models (all joints at
-    once: one loop over time, starting at rest on the trajectory's first pose)."""
+    """The joints' angles at `times` as they follow `trajectory` through their servo models, starting at rest
+    on the trajectory's first pose. Each model, stepped by `dt` (semi-implicit Euler: speed, then angle), is
+    the recurrence e[k+1] = a1 e[k] + a2 e[k-1] + g d[k] of the lag e behind the start for the command's
+    d; run as a linear filter, one per joint, over the whole move at once."""
+    from scipy.signal import lfilter  # a second to import: not for every command that loads kinematics
+
     models = [ARM_SERVOS[n[1:] if n[1:] in ARM_SERVOS else n] for n in names]
-    w = np.array([m.frequency for m in models])
-    c = 2.0 * np.array([m.damping for m in models]) * w
     grid = np.arange(times[0], times[-1] + dt, dt)
-    theta = trajectory.sample(float(grid[0])).copy()
-    speed = np.zeros(len(names))
-    out = np.empty((len(grid), len(names)))
-    for k, t in enumerate(grid):
-        out[k] = theta
-        speed += dt * (w * w * (trajectory.sample(float(t)) - theta) - c * speed)
-        theta = theta + dt * speed
+    commands, _ = trajectory.sample_many(grid)
+    start = commands[0]
+    out = np.empty_like(commands)
+    for j, m in enumerate(models):
+        w2, c = m.frequency ** 2, 2.0 * m.damping * m.frequency
+        g = dt * dt * w2
+        a1, a2 = 2.0 - c * dt - g, -(1.0 - c * dt)
+        out[:, j] = start[j] + lfilter([0.0, g], [1.0, -a1, -a2], commands[:, j] - start[j])
     return np.column_stack([np.interp(times, grid, out[:, j]) for j in range(len(names))])
 
 
@@ -160,6 +166,8 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
     fastest = max(nm.min_duration(names, start, goal) / config.speed_fraction, config.shortest)
     wanted = head(goal)
     lifts = np.arange(config.lift, config.max_lift + 1e-9, config.lift_step)
+    # every predicted path starts where the head is now, so none clears the bars by more than it does there
+    ceiling = clearance(head(start)[None, :], bars) - CEILING_ROUNDING
     best: BarMove | None = None
     for stretch in config.durations:
         for lift in lifts:
@@ -185,6 +193,8 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
                 return move
             if best is None or gap > best.clearance:
                 best = move
+            if best.clearance >= ceiling:  # as clear as any can be (the head starts low: after a strike)
+                return best
     assert best is not None
     return best
 

@@ -32,11 +32,15 @@ def _tangents(times: np.ndarray, keys: np.ndarray) -> np.ndarray:
 
 
 def _hermite(t0: float, t1: float, q0: np.ndarray, q1: np.ndarray, m0: np.ndarray, m1: np.ndarray,
-             t: float) -> tuple[np.ndarray, np.ndarray]:
+             t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angles and speeds at `t` within one segment: `t` a time, or a column of times (N x 1) with the
+    keys and tangents broadcast against it (then N x joints)."""
     h = t1 - t0
     s = (t - t0) / h
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-    d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+    s2 = s * s
+    s3 = s2 * s
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+    d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
     q = h00 * q0 + h10 * h * m0 + h01 * q1 + h11 * h * m1
     v = (d00 * q0 + d10 * h * m0 + d01 * q1 + d11 * h * m1) / h
     return q, v
@@ -70,17 +74,30 @@ class Trajectory:
         m = self.tangents
         return _hermite(self.times[k], self.times[k + 1], self.angles[k], self.angles[k + 1], m[k], m[k + 1], t)
 
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Angles and speeds at each of `times` (N x joints each): `sample_with_velocity` for many times at
+        once, for predicting a whole move."""
+        t = np.asarray(times, float).reshape(-1)
+        n = len(self.times) - 1
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, n - 1)
+        m = self.tangents
+        q, v = _hermite(self.times[k][:, None], self.times[k + 1][:, None], self.angles[k], self.angles[k + 1],
+                        m[k], m[k + 1], t[:, None])
+        before, after = t <= 0.0, t >= self.duration
+        q[before], q[after] = self.angles[0], self.angles[-1]
+        v[before | after] = 0.0
+        return q, v
+
     def max_speed_ratio(self) -> float:
         """Largest joint speed over its limit along the way (<= 1 means within the limits)."""
         limits = np.array([nm.JOINTS[n].max_speed for n in self.names])
+        s = np.linspace(0, 1, _SPEED_SAMPLES)[:, None]
         worst = 0.0
         m = self.tangents
         for k in range(len(self.times) - 1):
-            for s in np.linspace(0, 1, _SPEED_SAMPLES):
-                t = self.times[k] + s * (self.times[k + 1] - self.times[k])
-                _, v = _hermite(self.times[k], self.times[k + 1], self.angles[k], self.angles[k + 1],
-                                m[k], m[k + 1], t)
-                worst = max(worst, float(np.max(np.abs(v) / limits)))
+            t = self.times[k] + s * (self.times[k + 1] - self.times[k])
+            _, v = _hermite(self.times[k], self.times[k + 1], self.angles[k], self.angles[k + 1], m[k], m[k + 1], t)
+            worst = max(worst, float(np.max(np.abs(v) / limits)))
         return worst
 
 

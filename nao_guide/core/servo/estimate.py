@@ -13,6 +13,7 @@ from our kinematics; a prior keeps the offsets plausible where the views do not 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -39,11 +40,19 @@ MM_PER_M = 1000.0
 
 def hand_rotation(forearm: np.ndarray, stick: np.ndarray) -> np.ndarray:
     """Rotation of the hand frame in the torso frame: x along the forearm, y along the stick (as held),
-    z completing them."""
-    x = forearm / np.linalg.norm(forearm)
-    y = stick - (stick @ x) * x
-    y = y / np.linalg.norm(y)
-    return np.column_stack([x, y, np.cross(x, y)])
+    z completing them. (Written out: it runs for every point of every predicted move, where np.cross and
+    np.linalg.norm cost more than the kinematics.)"""
+    fx, fy, fz = (float(v) for v in forearm)
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    x0, x1, x2 = fx / n, fy / n, fz / n
+    sx, sy, sz = (float(v) for v in stick)
+    d = sx * x0 + sy * x1 + sz * x2
+    y0, y1, y2 = sx - d * x0, sy - d * x1, sz - d * x2
+    n = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    y0, y1, y2 = y0 / n, y1 / n, y2 / n
+    return np.array([[x0, y0, x1 * y2 - x2 * y1],
+                     [x1, y1, x2 * y0 - x0 * y2],
+                     [x2, y2, x0 * y1 - x1 * y0]])
 
 
 @dataclass(frozen=True)
