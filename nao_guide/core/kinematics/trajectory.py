@@ -31,8 +31,8 @@ def _tangents(times: np.ndarray, keys: np.ndarray) -> np.ndarray:
     return m
 
 
-def _hermite(t0: float, t1: float, q0: np.ndarray, q1: np.ndarray, m0: np.ndarray, m1: np.ndarray,
-             t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _hermite(t0: float | np.ndarray, t1: float | np.ndarray, q0: np.ndarray, q1: np.ndarray, m0: np.ndarray,
+             m1: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Angles and speeds at `t` within one segment: `t` a time, or a column of times (N x 1) with the
     keys and tangents broadcast against it (then N x joints)."""
     h = t1 - t0
