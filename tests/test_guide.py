@@ -51,10 +51,10 @@ class FakeSim:
     touched: bool = False
     beaters: dict[Side, Grip] = field(default_factory=dict)
 
-    def true_instrument_pose(self) -> np.ndarray:
+    def instrument_on_table(self) -> np.ndarray:
         return self.pose.copy()
 
-    def set_instrument_pose(self, T: np.ndarray) -> None:
+    def place_instrument(self, T: np.ndarray) -> None:
         self.pose = T.copy()
 
     def touch_head(self) -> None:

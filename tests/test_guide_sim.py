@@ -44,7 +44,7 @@ def test_at_the_middle_of_the_region_the_blue_cross_is_on_the_green_one() -> Non
     scenario = default_scenario("twin")
     sim = Simulation(scenario)
     robot = SimRobot(sim)
-    sim.set_instrument_pose(ACCEPTED.nominal_pose())
+    sim.place_instrument(ACCEPTED.nominal_pose())
     detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET),
                                            rendered_calibration(scenario.camera, scenario.seed))
     events: list[GuideEvent] = []
@@ -120,7 +120,7 @@ def test_a_beater_held_far_off_is_asked_for_again_and_then_the_aim_is_good(table
     detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET),
                                            rendered_calibration(scenario.camera, scenario.seed))
     visitor = SimVisitor(sim)  # hands the beaters over; asked again, it holds the left one better
-    sim.set_instrument_pose(initial_instrument_pose(scenario))  # already in place (a fixed scenario)
+    sim.place_instrument(initial_instrument_pose(scenario))  # already in place (a fixed scenario)
     events: list[GuideEvent] = []
     guide = Guide(robot, detector, listener=events.append, table=table, sim_hooks=visitor)
     assert guide.grip()

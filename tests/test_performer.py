@@ -131,7 +131,7 @@ def test_a_moved_instrument_pauses_the_song_and_it_recovers(session) -> None:  #
     def nudge(event: PlayEvent) -> None:
         events.append(event)
         if isinstance(event, NoteStruck) and event.index == 3:
-            sim.set_instrument_pose(moved)
+            sim.place_instrument(moved)
             nudged.append(robot.time())
 
     performer.progress = nudge

@@ -134,13 +134,19 @@ def test_the_torso_lean_moves_the_camera_with_it():
     ideal, leaning = body_sim(Body()), body_sim(Body(torso_lean_deg=2.0))
     pitch, roll = leaning.body.lean
     assert all(math.radians(0.5) <= abs(a) <= math.radians(2.0) for a in (pitch, roll))
-    R = leaning.true_camera_pose()[:3, :3] @ ideal.true_camera_pose()[:3, :3].T
+    in_world = leaning.true_torso_pose() @ leaning.true_camera_pose()
+    R = in_world[:3, :3] @ ideal.true_camera_pose()[:3, :3].T
     turned = math.acos((np.trace(R) - 1) / 2)
     expected = math.acos((np.trace(rot_y(pitch) @ rot_x(roll)) - 1) / 2)
     assert turned == pytest.approx(expected, rel=1e-6)
-    # The camera rides on the head: in the torso's own frame it is exactly where it always was.
-    in_torso = np.linalg.inv(leaning.true_torso_pose()) @ leaning.true_camera_pose()
-    np.testing.assert_allclose(in_torso, ideal.true_camera_pose(), atol=1e-9)
+    # The camera rides on the head: in the torso's own frame it is exactly where it always was ...
+    np.testing.assert_allclose(leaning.true_camera_pose(), ideal.true_camera_pose(), atol=1e-9)
+    # ... and the instrument, on the same table, is not: seen from the leaning torso it has moved and tilted.
+    assert np.allclose(leaning.instrument_on_table(), ideal.instrument_on_table())
+    moved = leaning.true_instrument_pose()[:3, 3] - ideal.true_instrument_pose()[:3, 3]
+    assert 0.002 < float(np.linalg.norm(moved)) < 0.02
+    tilt = math.degrees(math.acos(float(leaning.true_instrument_pose()[2, 2])))
+    assert tilt == pytest.approx(math.degrees(expected), abs=1e-3)
     ideal.close()
     leaning.close()
 

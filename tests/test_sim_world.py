@@ -51,7 +51,7 @@ def test_rendering_projects_like_the_pinhole_model(sim):
 @pytest.mark.parametrize("corner", range(8))
 def test_key_points_and_hovering_heads_are_in_view_at_every_accepted_corner(sim, corner):
     T = ACCEPTED.corners()[corner]
-    sim.set_instrument_pose(T)
+    sim.place_instrument(T)
     camera = CameraModel()
     points = [apply(T, sim.instrument.corners)]
     for side, bar in ((nm.Side.LEFT, "E5"), (nm.Side.RIGHT, "E6")):
@@ -171,7 +171,7 @@ def test_sim_robot_is_a_robot_and_clamps_every_command():
 
 def test_moving_the_instrument_is_ground_truth(sim):
     T = instrument_pose(0.2, 0.005, ACCEPTED.nominal_height, math.radians(3))
-    sim.set_instrument_pose(T)
+    sim.place_instrument(T)
     np.testing.assert_allclose(sim.true_instrument_pose(), T, atol=1e-6)
 
 

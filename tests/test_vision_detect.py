@@ -50,7 +50,7 @@ def world():
 
 def frame_at(world, T, preset="overhead") -> CameraImage:
     sim, robot = world
-    sim.set_instrument_pose(T)
+    sim.place_instrument(T)
     sim.apply_lighting(resolve_lighting(Lighting(preset=preset)))
     return robot.camera_image()
 
@@ -93,7 +93,7 @@ def test_a_lens_with_distortion_is_handled_with_its_calibration(kset, cache):
     sim = Simulation(scenario)
     robot = SimRobot(sim)
     T = instrument_pose(0.21, -0.008, Z + 0.01, math.radians(-3))
-    sim.set_instrument_pose(T)
+    sim.place_instrument(T)
     detector = InstrumentDetector.from_set(kset, rendered_calibration(scenario.camera, scenario.seed), cache_dir=cache)
     err_mm, yaw_deg = errors(detector.detect(robot.camera_image()), T)
     robot.close()

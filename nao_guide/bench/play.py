@@ -29,7 +29,7 @@ import numpy as np
 
 from nao_guide.assembly import Knowledge, SessionSpec, assemble
 from nao_guide.bench.scenarios import PRESETS, PROFILES, GripLimits, random_grips
-from nao_guide.core.frames import apply, inverse
+from nao_guide.core.frames import apply, instrument_pose, inverse, planar_yaw
 from nao_guide.core.kinematics import Correction, bar_targets, default_bars, load_reach_table, outermost_bar
 from nao_guide.core.music.songs import Song, SongLibrary, parse_song
 from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
@@ -128,6 +128,7 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
         sim = parts.sim
         if sim is None:
             raise RuntimeError("bench play runs in the simulation only")
+        _before_the_torso(sim)
         performer = parts.performer(servo_enabled=servo, config=config)
         reports = []
         score = Score()
@@ -152,6 +153,17 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
         return score, reports, performer
     finally:
         parts.close()
+
+
+def _before_the_torso(sim: Simulation) -> None:
+    """The trial's placement is drawn in the accepted region, which is in the robot's torso frame; a leaning
+    robot's torso is not where the world's frame would put it (up to 10 mm off), so the instrument is slid
+    on the table to stand where it was drawn relative to the real torso (level, at the table's height), as
+    a person the robot guided would leave it."""
+    on_table, torso = sim.instrument_on_table(), sim.true_torso_pose()
+    x, y, _ = apply(torso, on_table[:3, 3])
+    sim.place_instrument(instrument_pose(float(x), float(y), float(on_table[2, 3]),
+                                         planar_yaw(on_table) + math.atan2(torso[1, 0], torso[0, 0])))
 
 
 def _unplayed(count: int) -> list[Any]:

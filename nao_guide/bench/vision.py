@@ -289,11 +289,11 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
             for _ in range(min(c.trials_per_world, trials - i)):
                 T = instrument_pose(float(rng.uniform(*VISITOR_DROP_X)), float(rng.uniform(-1, 1) * VISITOR_DROP_Y),
                                     ACCEPTED.nominal_height, float(rng.uniform(-1, 1) * VISITOR_DROP_YAW))
-                sim.set_instrument_pose(T)
+                sim.place_instrument(T)
                 preset = BENCH_PRESETS[i % len(BENCH_PRESETS)]
                 sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
                 frame = robot.camera_image()
-                outcomes.append(_timed(detector, T, detector.detect, frame)[0])
+                outcomes.append(_timed(detector, sim.true_instrument_pose(), detector.detect, frame)[0])
                 i += 1
         finally:
             robot.close()
@@ -359,26 +359,28 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                 T = _sample_pose(rng, regions[i], c, ACCEPTED.nominal_height + height)
                 trial = Trial(i, regions[i], preset, T, clutter, noise, blur, expo, height)
                 rec.trials.append(trial)
-                sim.set_instrument_pose(T)
+                sim.place_instrument(T)
                 sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
                 frame = robot.camera_image()
                 tracker = InstrumentTracker(detectors["primary"])
-                primary, _ = _timed(detectors["primary"], T, tracker.update, frame)
+                truth = sim.true_instrument_pose()  # where it is from the robot's leaning torso
+                primary, _ = _timed(detectors["primary"], truth, tracker.update, frame)
                 rec.outcomes["primary"].append(primary)
                 wrong = (primary.found and primary.error_mm >= SUCCESS_MM) if regions[i] == "out_of_view" else \
                     not (primary.found and primary.error_mm < SUCCESS_MM)
                 if save_failures is not None and wrong:
                     _save_failure(save_failures, trial, frame.bgr, primary)
                 for key in ("single_keyframe", "baseline", "baseline_single_keyframe"):
-                    rec.outcomes[key].append(_timed(detectors[key], T, detectors[key].detect, frame)[0])
+                    rec.outcomes[key].append(_timed(detectors[key], truth, detectors[key].detect, frame)[0])
                 if regions[i] != "out_of_view" and tracker.tracking:
                     for _k in range(c.track_frames):
                         step, turn = c.track_step
                         T = T.copy()
                         T[:3, :3] = rot_z(rng.uniform(-turn, turn)) @ T[:3, :3]
                         T[:2, 3] += rng.uniform(-step, step, 2)
-                        sim.set_instrument_pose(T)
-                        outcome, det = _timed(detectors["primary"], T, tracker.update, robot.camera_image())
+                        sim.place_instrument(T)
+                        outcome, det = _timed(detectors["primary"], sim.true_instrument_pose(), tracker.update,
+                                              robot.camera_image())
                         rec.track.append(outcome)
                         rec.track_modes.append(det.mode)
                 i += 1

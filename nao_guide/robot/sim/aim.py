@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from nao_guide.core import nao_model as nm
+from nao_guide.core.frames import apply, inverse
 from nao_guide.robot.sim.world import Simulation
 
 ITERATIONS = 200
@@ -40,7 +41,9 @@ def _mirror(q: tuple[float, ...], side: nm.Side) -> np.ndarray:
 
 
 def aim(sim: Simulation, side: nm.Side, target: np.ndarray) -> np.ndarray:
-    """True joint angles that put `side`'s beater head at `target` (torso frame), stick level."""
+    """True joint angles that put `side`'s beater head at `target` (true torso frame), stick level (with the
+    table: MuJoCo's world is level)."""
+    target = apply(sim.true_torso_pose(), target)
     m = sim.model
     d = mujoco.MjData(m)
     d.qpos[:] = sim.data.qpos
@@ -117,7 +120,6 @@ def strike_bar(sim: Simulation, side: nm.Side, bar: int, down_time: float = 0.03
     """Move to hover above `bar` (ground truth: corrected until the true head is there), flick down and back.
     Returns the time the flick starts. Commands go through the motors, so a scenario's imprecision (backlash,
     noise of the flick) still applies to the strike itself."""
-    from nao_guide.core.frames import apply
     from nao_guide.core.kinematics.trajectory import plan
 
     names = nm.arm_joint_names(side)
@@ -146,4 +148,5 @@ def strike_bar(sim: Simulation, side: nm.Side, bar: int, down_time: float = 0.03
 
 
 def _wrist(sim: Simulation, side: nm.Side) -> np.ndarray:
-    return sim.data.xpos[sim.model.body(side.prefix + "Wrist").id].copy()
+    """The wrist's centre (true torso frame)."""
+    return apply(inverse(sim.true_torso_pose()), sim.data.xpos[sim.model.body(side.prefix + "Wrist").id])

@@ -102,14 +102,14 @@ class BoardHolder:
     def __init__(self, sim: Simulation, poses: list[np.ndarray]) -> None:
         self.sim = sim
         self.poses = poses
-        self._instrument = sim.true_instrument_pose()
+        self._instrument = sim.instrument_on_table()
         aside = self._instrument.copy()
         aside[:3, 3] = (0.0, 0.0, -5.0)
-        sim.set_instrument_pose(aside)
+        sim.place_instrument(aside)
 
     def __call__(self, k: int) -> None:
         self.sim.show_checkerboard(self.poses[k % len(self.poses)])
 
     def put_away(self) -> None:
         self.sim.show_checkerboard(None)
-        self.sim.set_instrument_pose(self._instrument)
+        self.sim.place_instrument(self._instrument)

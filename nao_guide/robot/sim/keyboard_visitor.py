@@ -70,7 +70,7 @@ class KeyboardVisitor:
             moves, self._moves = self._moves, []
             cont, self._continue = self._continue, False
         if moves:
-            T = self.sim.true_instrument_pose()
+            T = self.sim.instrument_on_table()
             x, y, z = (float(v) for v in T[:3, 3])
             yaw = planar_yaw(T)
             for dx, dy, dyaw in moves:
@@ -78,7 +78,7 @@ class KeyboardVisitor:
             x = float(np.clip(x, 0.05, MAX_OFFSET + 0.1))
             y = float(np.clip(y, -MAX_OFFSET, MAX_OFFSET))
             yaw = float(np.clip(yaw, -np.pi / 2, np.pi / 2))
-            self.sim.set_instrument_pose(instrument_pose(x, y, z, yaw))
+            self.sim.place_instrument(instrument_pose(x, y, z, yaw))
         if cont:
             side = self._asked
             if side is not None:

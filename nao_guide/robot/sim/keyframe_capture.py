@@ -60,7 +60,7 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
         if T_torso_instrument is None:  # the middle of the accepted region, on this room's table
             T_torso_instrument = ACCEPTED.nominal_pose()
             T_torso_instrument[2, 3] += sim.scenario.instrument.height
-        sim.set_instrument_pose(T_torso_instrument)
+        sim.place_instrument(T_torso_instrument)
         calibration = robot_calibration(sim.scenario, progress=say)  # the capturing robot's own, as an owner's
         model = calibration.camera_model()
         kset = new_keyframe_set(folder, calibration, sim.instrument)

@@ -1,9 +1,10 @@
 """The MuJoCo world as MJCF, built from nao_model and the instrument description (nothing repeats a number).
 
-The world frame is NAO's torso frame (the torso is fixed: NAO stands at a table), so ground-truth poses
-read off the simulation are already torso-frame poses. With [robot.body] torso_lean_deg or
-torso_sway_nm_per_rad the torso stands on sprung ankles instead and the world frame is where it would stand
-welded (Simulation.true_torso_pose gives the real one); body_xml.py builds the body's pieces.
+The world frame is where NAO's torso frame is when the torso is welded (NAO stands at a table), and the
+table and its instrument are placed in it. With [robot.body] torso_lean_deg or torso_sway_nm_per_rad the
+torso stands on sprung ankles instead and leans and sways away from it (Simulation.true_torso_pose gives
+where it really is; the Simulation's true_* poses are in that true torso frame); body_xml.py builds the
+body's pieces.
 """
 
 from __future__ import annotations

@@ -127,9 +127,9 @@ class SimVisitor:
         self._placed_once = False
         self._handed: dict[Side, int] = {}
         self.moves = 0
-        z = sim.true_instrument_pose()[2, 3]
+        z = sim.instrument_on_table()[2, 3]
         self._z = float(z)
-        sim.set_instrument_pose(instrument_pose(OFF_THE_TABLE[0], OFF_THE_TABLE[1], self._z, 0.0))
+        sim.place_instrument(instrument_pose(OFF_THE_TABLE[0], OFF_THE_TABLE[1], self._z, 0.0))
         self._busy_until = 0.0
 
     # --- the guide's hooks ---------------------------------------------------------------------------------
@@ -176,7 +176,7 @@ class SimVisitor:
         mv = self._move
         if mv is not None:
             s = 1.0 if now >= mv.end_time else max(0.0, (now - mv.start_time) / (mv.end_time - mv.start_time))
-            self.sim.set_instrument_pose(_between(mv.start, mv.goal, s))
+            self.sim.place_instrument(_between(mv.start, mv.goal, s))
             if s >= 1.0:
                 self._move = None
 
@@ -205,7 +205,7 @@ class SimVisitor:
         """Where the person holds the instrument now (what their hands feel; not used to decide anything)."""
         mv = self._move
         if mv is None:
-            return self.sim.true_instrument_pose()
+            return self.sim.instrument_on_table()
         s = 1.0 if now >= mv.end_time else max(0.0, (now - mv.start_time) / (mv.end_time - mv.start_time))
         return _between(mv.start, mv.goal, s)
 
@@ -221,7 +221,7 @@ class SimVisitor:
         goal = initial_instrument_pose(self.sim.scenario)
         start = goal.copy()
         start[:3, 3] += np.array([0.15, 0.0, 0.0])  # carried in from across the table
-        self.sim.set_instrument_pose(start)
+        self.sim.place_instrument(start)
         self._move = None
         self._start_move(goal, self._uniform(self.config.bring_seconds) / 2)
 

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from nao_guide.core import nao_model as nm
-from nao_guide.core.frames import instrument_pose, quaternion_wxyz, rot_x, transform
+from nao_guide.core.frames import apply, instrument_pose, inverse, quaternion_wxyz, rot_x, transform
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.kinematics.trajectory import Trajectory
 from nao_guide.core.nao_model import READY_POSE, mirrored_pose
@@ -113,7 +113,7 @@ class Simulation:
         self.object_motion = ObjectMotion(m, self._camera_id, list(self._head_site.values()),
                                            float(self._effects.K[0, 0]))
         self.apply_lighting(resolve_lighting(sc.lighting))
-        self.set_instrument_pose(initial_instrument_pose(sc))
+        self.place_instrument(initial_instrument_pose(sc))
         for side in nm.SIDES:
             self._set_beater_present(side, sc.beaters.in_hands)
             self._hand_closed[side] = sc.beaters.in_hands
@@ -284,22 +284,29 @@ class Simulation:
         mujoco.mj_forward(self.model, self.data)
 
     def true_beater_head(self, side: nm.Side) -> np.ndarray:
-        """Centre of the beater's head in the torso frame."""
-        return self.data.site_xpos[self._head_site[side]].copy()
+        """Centre of the beater's head in the (true) torso frame."""
+        return apply(self._world_to_torso(), self.data.site_xpos[self._head_site[side]])
 
     def true_instrument_pose(self) -> np.ndarray:
-        """T_torso_instrument."""
+        """T_torso_instrument: the instrument in the true torso frame (a leaning torso sees a table that is
+        not level and nearer or farther; this is what a perfect perception of the robot would report)."""
+        return self._world_to_torso() @ self.instrument_on_table()
+
+    def instrument_on_table(self) -> np.ndarray:
+        """T_world_instrument: where the instrument stands on the table, level, in the world frame (where
+        the torso would stand welded: scene.py). Where a person puts it; what `place_instrument` takes."""
         k = self._instrument_mocap
         R = np.zeros(9)
         mujoco.mju_quat2Mat(R, self.data.mocap_quat[k])
         return transform(R.reshape(3, 3), self.data.mocap_pos[k].copy())
 
-    def set_instrument_pose(self, T_torso_instrument: np.ndarray) -> None:
-        """Move the instrument (a person placing it); its frame must stay level on the table."""
+    def place_instrument(self, T_world_instrument: np.ndarray) -> None:
+        """Move the instrument (a person placing it) to this pose on the table, in the world frame
+        (`instrument_on_table`); its frame must stay level on the table."""
         k = self._instrument_mocap
         q = np.zeros(4)
-        mujoco.mju_mat2Quat(q, np.ascontiguousarray(T_torso_instrument[:3, :3]).reshape(-1))
-        self.data.mocap_pos[k] = T_torso_instrument[:3, 3]
+        mujoco.mju_mat2Quat(q, np.ascontiguousarray(T_world_instrument[:3, :3]).reshape(-1))
+        self.data.mocap_pos[k] = T_world_instrument[:3, 3]
         self.data.mocap_quat[k] = q
         mujoco.mj_forward(self.model, self.data)
 
@@ -321,11 +328,15 @@ class Simulation:
         b = self.model.body("torso").id
         return transform(self.data.xmat[b].reshape(3, 3).copy(), self.data.xpos[b].copy())
 
+    def _world_to_torso(self) -> np.ndarray:
+        return inverse(self.true_torso_pose())
+
     def true_camera_pose(self) -> np.ndarray:
-        """T_torso_camera of the optical frame (x right, y down, z forward), from the simulation."""
+        """T_torso_camera of the optical frame (x right, y down, z forward) in the true torso frame, from the
+        simulation."""
         c = self._camera_id
         R_mj = self.data.cam_xmat[c].reshape(3, 3)
-        return transform(R_mj @ rot_x(math.pi), self.data.cam_xpos[c].copy())
+        return self._world_to_torso() @ transform(R_mj @ rot_x(math.pi), self.data.cam_xpos[c].copy())
 
     def camera_fov(self) -> tuple[float, float]:
         """(horizontal, vertical) field of view of the simulated camera, radians."""

@@ -66,7 +66,7 @@ class NaoGuideSimulation:
     def setInstrumentPose(self, x: float, y: float, yaw: float) -> None:
         """Put the instrument on the table at (x, y) m in front of the torso, turned by yaw rad."""
         with self._nao.world.lock:
-            self._nao.world.sim.set_instrument_pose(instrument_pose(x, y, ACCEPTED.nominal_height, yaw))
+            self._nao.world.sim.place_instrument(instrument_pose(x, y, ACCEPTED.nominal_height, yaw))
 
     @qi.bind(qi.List(qi.Double), [])
     def trueInstrumentPose(self) -> list[float]:
