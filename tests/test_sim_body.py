@@ -14,6 +14,7 @@ from nao_guide.core.tomlfile import FileProblem
 from nao_guide.robot.sim import scene
 from nao_guide.robot.sim.aim import strike_bar
 from nao_guide.robot.sim.body import LAB_BODY, Body, lab_body
+from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import default_scenario, load_scenario, scenario_from_text, with_overrides
 from nao_guide.robot.sim.world import Simulation
 
@@ -208,6 +209,24 @@ def test_the_dcm_cycle_quantises_command_onsets_and_latency_delays_them():
         assert commanded_at < onset <= commanded_at + cycle / 1000 + 0.0006
     late = first_command_time(Body(dcm_cycle_ms=10.0, command_latency_ms=20.0), commanded_at)
     assert late == pytest.approx(0.13, abs=1e-6)
+
+
+@pytest.mark.parametrize(("body", "low", "high"), [(Body(), 0.0, 0.0011),
+                                                   (Body(dcm_cycle_ms=10.0, command_latency_ms=20.0), 0.02, 0.031)])
+def test_the_robot_learns_its_command_latency_from_the_moves_that_ended(body: Body, low: float,
+                                                                         high: float) -> None:
+    """Nothing tells the robot the world's latency: it measures it as a NAO does, from when moves end."""
+    robot = SimRobot(body_sim(body))
+    assert robot.command_latency == 0.0  # nothing measured yet
+    start = robot.commanded_positions(ARM)
+    for k in range(4):
+        robot.sim.advance(0.0037 * k)  # sent at odd times: the DCM's ticks fall anywhere in between
+        robot.follow_trajectory(ARM, np.array([0.2]), (start + 0.1 * (k % 2))[None, :])
+    assert low <= robot.command_latency <= high
+    due = robot.start_trajectory(ARM, np.array([0.2]), start[None, :])
+    assert due == pytest.approx(robot.time() + 0.2 + robot.command_latency)
+    robot.close()
+
 
 
 def test_body_keys_are_read_checked_and_documented():

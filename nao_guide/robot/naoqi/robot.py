@@ -25,7 +25,6 @@ import contextlib
 import itertools
 import math
 import time
-from collections import deque
 from dataclasses import dataclass
 from typing import Any, NoReturn
 
@@ -34,6 +33,7 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.kinematics.trajectory import Trajectory, plan
 from nao_guide.robot.base import CameraImage, CameraTimeout, CannotConnect, ConnectionLost, RobotError, SimControls
+from nao_guide.robot.latency import LatencyMeter
 from nao_guide.robot.naoqi import names as api
 from nao_guide.robot.naoqi.images import decode_image, optical_pose
 from nao_guide.robot.naoqi.link import (
@@ -51,10 +51,8 @@ from nao_guide.robot.naoqi.safety import Safety, Watchdog, as_float
 REQUIRED_SERVICES = ("ALMotion", "ALVideoDevice", "ALTextToSpeech", "ALMemory")
 DEFAULT_LATENCY = 0.010
 """Command latency assumed until moves have measured it, s (loopback: about 10 ms; Wi-Fi: more)."""
-MAX_LATENCY = 0.5
 TAKEOVER_MARGIN = 0.030
 """A move sent less than this before an earlier one on the same joints is due to end waits for that end, s."""
-LATENCY_SAMPLES = 20
 WAIT_POLL = 0.02
 REST_ARRIVED = 0.02
 """Before the arms are relaxed they are let come this near the ready pose (rad): an arm lags its command, and
@@ -122,7 +120,7 @@ class QiRobot:
         self._moves: list[tuple[LinkFuture, float, frozenset[str], float]] = []
         """Moves sent and not yet harvested: (future, when they would end with no command latency, their
         joints, when they are expected to end)."""
-        self._lags: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        self._latency = LatencyMeter(DEFAULT_LATENCY)
         self._session = connect_session(self.address, credentials, s.connect_timeout)
         try:
             self._services = {name: self._service(name) for name in REQUIRED_SERVICES}
@@ -309,7 +307,7 @@ class QiRobot:
         """How long after a command is sent the robot starts moving, s: the median, over recent moves, of how
         much later they ended than sent + duration (the planning on the robot included). A player that wants
         contacts on the beat starts its strikes this much earlier."""
-        return float(np.median(self._lags)) if self._lags else DEFAULT_LATENCY
+        return self._latency.latency
 
     def _harvest(self) -> None:
         """Learn the latency from the moves that ended; drop them. (Moves cut short by a newer one say nothing.)"""
@@ -319,9 +317,7 @@ class QiRobot:
             if not future.isFinished():
                 keep.append(move)
             elif not future.hasError():
-                lag = future.finished_at - predicted
-                if 0.0 <= lag < MAX_LATENCY:
-                    self._lags.append(lag)
+                self._latency.ended(predicted, future.finished_at)
         self._moves = keep
 
     def stop(self) -> None:

@@ -8,6 +8,7 @@ from nao_guide.core import nao_model as nm
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.kinematics.trajectory import plan
 from nao_guide.robot.base import CameraImage, RobotError
+from nao_guide.robot.latency import LatencyMeter
 from nao_guide.robot.sim.camera_delivery import FrameClock
 from nao_guide.robot.sim.world import READY_POSE, Simulation, mirrored_pose
 
@@ -33,6 +34,7 @@ class SimRobot:
         self.spoken: list[str] = []
         self.stiffness = dict.fromkeys(nm.JOINTS, 1.0)
         self._frames = FrameClock(self.sim.scenario.camera, self.sim.scenario.seed)
+        self._latency = LatencyMeter(0.0)
 
     # --- seeing ----------------------------------------------------------------------------------------
     def camera_image(self) -> CameraImage:
@@ -68,7 +70,7 @@ class SimRobot:
         names = tuple(names)
         traj = plan(names, self.commanded_positions(names), times, angles)
         self.sim.start_trajectory(traj)
-        return self.sim.time + traj.duration
+        return self.sim.time + self.command_latency + traj.duration
 
     def stop(self) -> None:
         """Freeze every joint where it is now."""
@@ -76,8 +78,12 @@ class SimRobot:
 
     @property
     def command_latency(self) -> float:
-        """0.0: the simulation runs in this process, a command takes effect at once."""
-        return 0.0
+        """How long after a command is sent the robot starts moving, s: measured from the moves that ended,
+        as on a NAO (robot/latency.py); 0 until one has (the twin's motors take a command at once)."""
+        for due, finished_at in self.sim.ended_moves:
+            self._latency.ended(due, finished_at)
+        self.sim.ended_moves.clear()
+        return self._latency.latency
 
     @property
     def fault(self) -> RobotError | None:

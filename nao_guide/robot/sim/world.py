@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
@@ -48,11 +49,17 @@ def initial_instrument_pose(scenario: Scenario) -> np.ndarray:
     return instrument_pose(p.x, p.y, z, math.radians(p.yaw_deg))
 
 
+ENDED_MOVES_KEPT = 64
+"""The latest moves' ends kept for the robot to learn its latency from (older ones say nothing new)."""
+
+
 @dataclass
 class _ActiveMove:
     trajectory: Trajectory
     start_time: float
+    """When the motors start following it: sent + the command latency."""
     indices: np.ndarray
+    sent: float
 
 
 @dataclass
@@ -108,6 +115,9 @@ class Simulation:
         self._beater_style = {g: (int(m.geom_matid[g]), m.geom_contype[g], m.geom_conaffinity[g])
                               for gs in self._beater_geoms.values() for g in gs}
         self._head_touch_pending = False
+        self.ended_moves: deque[tuple[float, float]] = deque(maxlen=ENDED_MOVES_KEPT)
+        """Moves that ran to their end: (sent + duration, when they ended), what a NAOqi future tells; the
+        robot takes them (SimRobot.command_latency). A move taken over by a newer one is not among them."""
         self._renderer: mujoco.Renderer | None = None
         self._effects = CameraEffectsPipeline(sc.camera, sc.seed, self.model)
         self.object_motion = ObjectMotion(m, self._camera_id, list(self._head_site.values()),
@@ -176,7 +186,7 @@ class Simulation:
                 mv.indices = mv.indices[keep]
         self._moves = [mv for mv in self._moves if len(mv.indices)]
         self.motors.start_move(trajectory.names, trajectory.angles[0], trajectory.angles[-1])
-        self._moves.append(_ActiveMove(trajectory, self.time + self._latency, idx))
+        self._moves.append(_ActiveMove(trajectory, self.time + self._latency, idx, self.time))
 
     def _update_targets(self) -> None:
         if not self._moves:
@@ -192,6 +202,7 @@ class Simulation:
             self.commanded[own[sel]] = q[sel]
             if local >= mv.trajectory.duration:
                 done.append(mv)
+                self.ended_moves.append((mv.sent + mv.trajectory.duration, t))
         self._moves = [mv for mv in self._moves if mv not in done]
 
     def hold(self) -> None:
