@@ -30,6 +30,27 @@ def test_play_a_song_file_in_the_simulation(tmp_path: Path, capsys: pytest.Captu
         assert w.getnframes() > w.getframerate()  # the notes and their ringing
 
 
+def test_play_exits_3_and_names_the_notes_it_did_not_hear_right(tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """Played to the end is not played right: a beater held 25 mm out along the stick, without servoing,
+    strikes beyond its bars, and the robot hears it; the exit code says so and the summary names the notes."""
+    song = tmp_path / "four.abc"
+    song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
+    held_out = tmp_path / "held_out.toml"
+    held_out.write_text('realism = "twin"\n[beaters.left]\nalong_mm = 25.0\n[beaters.right]\nalong_mm = 25.0\n')
+    out_json = tmp_path / "played.json"
+    code = main(["play", str(song), "--tempo", "120", "--scenario", str(held_out), "--no-servo",
+                 "--json", str(out_json)])
+    printed = capsys.readouterr().out
+    summary = json.loads(out_json.read_text())
+    assert summary["completed"], printed
+    assert code == 3, printed
+    bad = summary["not_heard_right"]
+    assert sum(len(v) for v in bad.values()) == 4 - summary["heard"]["right"] > 0
+    named = [line for line in printed.splitlines() if line.startswith(("heard wrong: ", "heard missed: "))]
+    assert named and all("(note " in line for line in named), printed
+
+
 def test_play_refuses_a_wav_from_a_real_robot(capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["play", "hot_cross_buns", "--robot", "tcp://127.0.0.1:9", "--wav", "x.wav"])
     assert code == 2

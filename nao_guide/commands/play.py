@@ -21,6 +21,8 @@ if TYPE_CHECKING:
 
 EXIT_NOT_PLAYED = 1
 """The robot could not play (instrument not found or out of reach, a beater not seen or held wrong)."""
+EXIT_NOT_ALL_RIGHT = 3
+"""The song was played to the end, but the robot heard notes wrong or missed (the summary names them)."""
 
 
 def _progress(out: Any) -> Any:
@@ -77,7 +79,18 @@ def _cmd_play(args: argparse.Namespace) -> int:
         for message in report.messages:
             print(f"nao-guide play: {message}", file=sys.stderr)
         return EXIT_NOT_PLAYED
-    return 0
+    return EXIT_NOT_ALL_RIGHT if not_heard_right(report) else 0
+
+
+def not_heard_right(report: Any) -> dict[str, list[str]]:
+    """The notes the robot heard wrong or missed, by verdict ("E5 (note 3, bar 9)"); empty when every note
+    checked by ear was right, or nothing was checked (no microphone)."""
+    out: dict[str, list[str]] = {}
+    for n in report.notes:
+        if n.check is not None and n.check.heard.value != "right":
+            p = n.planned
+            out.setdefault(n.check.heard.value, []).append(f"{p.note} (note {n.index + 1}, measure {p.measure + 1})")
+    return out
 
 
 def _summary(report: Any, robot: Robot) -> dict[str, Any]:
@@ -91,6 +104,11 @@ def _summary(report: Any, robot: Robot) -> dict[str, Any]:
     if any(n.check is not None for n in report.notes):
         h = report.heard
         lines.append(f"heard: {h['right']} right, {h['wrong']} wrong, {h['missed']} missed")
+        bad = not_heard_right(report)
+        lines.extend(f"heard {verdict}: {', '.join(notes)}" for verdict, notes in bad.items())
+        data["not_heard_right"] = bad
+    elif report.played:
+        lines.append("not checked by ear (no microphone)")
     sim = robot.sim
     if sim is not None:
         import numpy as np
