@@ -186,3 +186,19 @@ def test_a_visitor_scenario_starts_with_the_instrument_out_of_place_and_empty_ha
     assert s.beater_held(nm.Side.LEFT)
     s.close()
     again.close()
+
+
+def test_the_world_renders_from_one_thread_and_closes_from_another() -> None:
+    """The app renders on the guide's worker and quits on the main thread: the renderer's OpenGL context
+    (current in one thread at a time) used to refuse to be freed from there (EGL_BAD_ACCESS)."""
+    import threading
+
+    sim = Simulation(default_scenario("twin"))
+    seen: list[np.ndarray] = []
+    worker = threading.Thread(target=lambda: seen.append(sim.render_clean()))
+    worker.start()
+    worker.join()
+    again = sim.render_clean()  # and on this thread, after it
+    sim.close()
+    sim.close()  # twice is harmless
+    assert seen and np.array_equal(seen[0], again)

@@ -28,6 +28,7 @@ from nao_guide.robot.sim.camera_effects import CameraEffectsPipeline
 from nao_guide.robot.sim.hits import HitDetector, HitEvent
 from nao_guide.robot.sim.motors import Motors
 from nao_guide.robot.sim.object_motion import ObjectMotion
+from nao_guide.robot.sim.offscreen import OffscreenRenderer
 from nao_guide.robot.sim.scenario import Grip, LightSetup, Scenario, default_scenario, resolve_lighting
 
 SPOT, DIRECTIONAL = mujoco.mjtLightType.mjLIGHT_SPOT, mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
@@ -118,7 +119,9 @@ class Simulation:
         self.ended_moves: deque[tuple[float, float]] = deque(maxlen=ENDED_MOVES_KEPT)
         """Moves that ran to their end: (sent + duration, when they ended), what a NAOqi future tells; the
         robot takes them (SimRobot.command_latency). A move taken over by a newer one is not among them."""
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer: OffscreenRenderer | None = None
+        self._scene_option = mujoco.MjvOption()
+        self._scene_option.geomgroup[scene.HEAD_GROUP] = 0  # the camera does not see its own head
         self._effects = CameraEffectsPipeline(sc.camera, sc.seed, self.model)
         self.object_motion = ObjectMotion(m, self._camera_id, list(self._head_site.values()),
                                            float(self._effects.K[0, 0]))
@@ -384,13 +387,13 @@ class Simulation:
 
     def render_clean(self, state: mujoco.MjData | None = None) -> np.ndarray:
         """The bottom camera's image before sensor effects, RGB uint8 (of `state`, a `snapshot()`, if given)."""
+        return self._offscreen().render(self.data if state is None else state, self._camera_id,
+                                        self._scene_option)
+
+    def _offscreen(self) -> OffscreenRenderer:
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, nm.IMAGE_HEIGHT, nm.IMAGE_WIDTH)
-            self._scene_option = mujoco.MjvOption()
-            self._scene_option.geomgroup[scene.HEAD_GROUP] = 0
-        self._renderer.update_scene(self.data if state is None else state, camera=self._camera_id,
-                                    scene_option=self._scene_option)
-        return self._renderer.render()
+            self._renderer = OffscreenRenderer(self.model, nm.IMAGE_HEIGHT, nm.IMAGE_WIDTH)
+        return self._renderer
 
     def render_camera(self, state: mujoco.MjData | None = None) -> np.ndarray:
         """What the bottom camera delivers: BGR uint8 with noise, blur, exposure and lens distortion; a beater
@@ -410,15 +413,12 @@ class Simulation:
     def render_view(self, lookat: tuple[float, float, float] = (0.18, 0.0, 0.0), distance: float = 0.9,
                     azimuth: float = 200.0, elevation: float = -35.0) -> np.ndarray:
         """An onlooker's view of the scene (RGB), for people and documentation, never for perception."""
-        self.render_clean()
-        assert self._renderer is not None
         cam = mujoco.MjvCamera()
         cam.lookat[:] = lookat
         cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
         everything = mujoco.MjvOption()
         everything.geomgroup[:] = 1
-        self._renderer.update_scene(self.data, camera=cam, scene_option=everything)
-        return self._renderer.render()
+        return self._offscreen().render(self.data, cam, everything)
 
     def close(self) -> None:
         if self._renderer is not None:
