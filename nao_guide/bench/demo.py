@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from nao_guide.assembly import Knowledge
+from nao_guide.bench.resume import RESUME_KEY, resumed, run_key
 from nao_guide.bench.scenarios import PRESETS, PROFILES, GripLimits, random_grips
 from nao_guide.core.music.song import Song
 from nao_guide.core.nao_model import Side
@@ -52,27 +53,40 @@ def random_scenario(index: int, seed: int, realism: Realism = DEFAULT_REALISM) -
 
 def run_random(n: int, seed: int, song: str | Song | None = None, lang: str = "en",
                progress: Callable[[str], None] | None = None, json_path: Path | str | None = None,
-               visitor_config: Any = None, realism: Realism = DEFAULT_REALISM) -> dict[str, Any]:
+               visitor_config: Any = None, realism: Realism = DEFAULT_REALISM, resume: bool = False) -> dict[str, Any]:
     """n random scenarios; the summary (also written to `json_path` after every scenario, so a long run
-    can be watched and is not lost)."""
+    can be watched and is not lost). `resume`: go on from the scenarios `json_path` already holds
+    (bench/resume.py: only if it was made by this same run)."""
     def tell(done: int, total: int) -> None:
         if progress is not None and done == total:
             progress(f"reach table {done}/{total}")
 
-    knowledge = Knowledge.load(table_progress=tell)
     the_song = load_song(song)
-    sessions: list[dict[str, Any]] = []
-    summary: dict[str, Any] = {}
-    for i in range(n):
+    key = run_key("demo --random", seed=seed, song=the_song.title, lang=lang, realism=realism,
+                  visitor=repr(visitor_config))
+    kept = resumed(json_path, key, "sessions") if resume else None
+    sessions: list[dict[str, Any]] = list(kept["sessions"])[:n] if kept else []
+    if sessions and progress is not None:
+        progress(f"going on after the {len(sessions)} scenarios in {json_path}")
+    knowledge = Knowledge.load(table_progress=tell)
+    summary = _summarized(sessions, n, seed, the_song.title, lang, realism, key)
+    for i in range(len(sessions), n):
         s = run_session(random_scenario(i, seed, realism), the_song, lang, None, knowledge, visitor_config)
         s.pop("transcript")
         sessions.append(s)
         if progress is not None:
             progress(f"[{i + 1}/{n}] {s['scenario']}: " + summary_lines(s)[0].removeprefix("summary: "))
-        summary = summarize_random(sessions, n, seed, the_song.title, lang)
-        summary["realism"] = realism
+        summary = _summarized(sessions, n, seed, the_song.title, lang, realism, key)
         if json_path is not None:
             write_json(Path(json_path), summary)
+    return summary
+
+
+def _summarized(sessions: list[dict[str, Any]], n: int, seed: int, song: str, lang: str, realism: Realism,
+                key: dict[str, Any]) -> dict[str, Any]:
+    summary = summarize_random(sessions, n, seed, song, lang)
+    summary["realism"] = realism
+    summary[RESUME_KEY] = key
     return summary
 
 

@@ -21,13 +21,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from nao_guide.assembly import Knowledge, SessionSpec, assemble
+from nao_guide.bench.resume import RESUME_KEY, resumed, run_key
 from nao_guide.bench.scenarios import PRESETS, PROFILES, GripLimits, random_grips
 from nao_guide.core.frames import apply, instrument_pose, inverse, planar_yaw
 from nao_guide.core.kinematics import Correction, bar_targets, default_bars, load_reach_table, outermost_bar
@@ -52,6 +53,8 @@ SCALE = parse_song("X:1\nT:All twelve bars\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\n"
 GRIP_BINS_MM = (5.0, 10.0, 15.0, 20.0, 25.0)
 TRIAL_STREAM = 0xBE7C
 """Mixed into the seed so that the trials' draws are their own."""
+TRIAL_RECORDS = "trial_records"
+"""The JSON's list of every finished trial, whole (what --resume goes on from)."""
 THESIS_PLAY = PlayConfig(servo_method="thesis")
 """The performer with the thesis' servo (everything else as ours)."""
 
@@ -189,14 +192,16 @@ def _summary(score: Score, reports: list[PerformanceReport], performer: Performe
 
 def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: Callable[[str], None],
                notes: int = 0, pieces: Sequence[Song] | None = None,
-               after_trial: Callable[[list[Trial]], None] | None = None) -> list[Trial]:
+               after_trial: Callable[[list[Trial]], None] | None = None,
+               done: Sequence[Trial] = ()) -> list[Trial]:
     """`trials` trials, or (trials None) as many as it takes to play at least `notes` notes with servoing.
     Each trial plays `pieces` (default: the scale and a shipped song, a different one each trial);
-    `after_trial(done)` is called after each one (to keep a long run's figures so far)."""
+    `after_trial(done)` is called after each one (to keep a long run's figures so far). `done`: trials 0,
+    1, ... already played by an earlier run of the same benchmark (--resume); the next one follows them."""
     knowledge = Knowledge.load()
     songs = _songs()
-    out: list[Trial] = []
-    i = -1
+    out: list[Trial] = list(done)
+    i = len(out) - 1
     while True:
         i += 1
         if (trials is not None and i >= trials) or (trials is None and sum(t.servo["notes"] for t in out) >= notes):
@@ -418,20 +423,34 @@ def summarize(trials: list[Trial], detection: dict[str, Any] | None, conditions:
 def run_play_benchmark(trials: int | None, seed: int = 0, detection_frames: int = 60,
                        conditions: Conditions = Conditions(), notes: int = 1200,
                        progress: Callable[[str], None] | None = None,
-                       json_path: Path | None = None) -> dict[str, Any]:
+                       json_path: Path | None = None, resume: bool = False) -> dict[str, Any]:
     """Run the benchmark: `trials` sessions, or (None) until `notes` notes were played with servoing. With
     `json_path`, the figures of the trials so far are written there after every trial (atomically), so a
-    run stopped early is not lost."""
+    run stopped early is not lost; `resume` goes on from them (bench/resume.py: only the same run's)."""
     say = progress or (lambda _m: None)
     t0 = time.perf_counter()
-    detection = measure_detection(detection_frames, seed, say) if detection_frames > 0 else None
+    key = run_key("bench play", seed=seed, detection_frames=detection_frames, conditions=conditions.__dict__)
+    kept = resumed(json_path, key, TRIAL_RECORDS) if resume else None
+    earlier = [Trial(**t) for t in kept[TRIAL_RECORDS]] if kept else []
+    spent = float(kept["seconds"]) if kept else 0.0
+    if earlier:
+        say(f"going on after the {len(earlier)} trials in {json_path}")
+    if kept and kept.get("beater_detection") is not None:
+        detection = kept["beater_detection"]
+    else:
+        detection = measure_detection(detection_frames, seed, say) if detection_frames > 0 else None
+
+    def figures(done: list[Trial]) -> dict[str, Any]:
+        out = summarize(done, detection, conditions, seed, spent + time.perf_counter() - t0)
+        out[RESUME_KEY] = key
+        out[TRIAL_RECORDS] = [asdict(t) for t in done]
+        return out
 
     def keep(done: list[Trial]) -> None:
         if json_path is not None:
-            write_json(json_path, summarize(done, detection, conditions, seed, time.perf_counter() - t0))
+            write_json(json_path, figures(done))
 
-    results = run_trials(trials, seed, conditions, say, notes, after_trial=keep)
-    return summarize(results, detection, conditions, seed, time.perf_counter() - t0)
+    return figures(run_trials(trials, seed, conditions, say, notes, after_trial=keep, done=earlier))
 
 
 __all__ = ["Conditions", "measure_detection", "run_play_benchmark", "run_trials", "summarize", "trial_scenario"]

@@ -34,11 +34,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             print("nao-guide demo: --random makes its own scenarios; leave out --scenario", file=sys.stderr)
             return 2
         from nao_guide.bench.demo import run_random
+        from nao_guide.bench.resume import CannotResume
 
-        summary = run_random(args.random, args.seed, args.song or DEMO_SONG, args.lang,
-                             progress=progress_to_stderr, json_path=args.json,
-                             realism=args.realism)
-        brief = {k: v for k, v in summary.items() if k != "sessions"}
+        try:
+            summary = run_random(args.random, args.seed, args.song or DEMO_SONG, args.lang,
+                                 progress=progress_to_stderr, json_path=args.json,
+                                 realism=args.realism, resume=args.resume)
+        except CannotResume as exc:
+            print(f"nao-guide demo: {exc}", file=sys.stderr)
+            return 2
+        brief = {k: v for k, v in summary.items() if k not in ("sessions", "resume_key")}
         print(json.dumps(brief, indent=2))
         ok = summary["placed_in_every_one"] and summary["songs_right"] == summary["scenarios"]
         return 0 if ok else 1
@@ -58,6 +63,8 @@ def register(sub: Subparsers) -> None:
     p.add_argument("--random", type=int, metavar="N", help="N random scenarios (visitor drop-off, lighting, "
                    "robot profile, grips) instead of one; prints a summary JSON")
     p.add_argument("--seed", type=int, default=0, help="seed of the random scenarios (default 0)")
+    p.add_argument("--resume", action="store_true", help="--random: go on from the scenarios the --json file "
+                   "holds (only if the same run, the same code, made it)")
     p.add_argument("--realism", choices=REALISMS, default=DEFAULT_REALISM,
                    help="--random: the world of the scenarios: lab (every effect a real NAO has; the default),"
                    " ideal (every effect off) or twin (the world the robot's own "

@@ -162,9 +162,19 @@ def _cmd_bench_play(args: argparse.Namespace) -> int:
     profiles = tuple(args.profile) if args.profile else Conditions().profiles
     conditions = Conditions(profiles=profiles, max_grip_mm=args.max_grip, thesis_servo=not args.no_thesis_servo,
                             realism=args.realism)
-    result = run_play_benchmark(args.trials, args.seed, args.detection_frames, conditions, args.notes,
-                                progress=progress_to_stderr, json_path=Path(args.json) if args.json else None)
-    print_json(result, args.json)
+    from nao_guide.bench.play import TRIAL_RECORDS
+    from nao_guide.bench.resume import RESUME_KEY, CannotResume
+
+    try:
+        result = run_play_benchmark(args.trials, args.seed, args.detection_frames, conditions, args.notes,
+                                    progress=progress_to_stderr, json_path=Path(args.json) if args.json else None,
+                                    resume=args.resume)
+    except CannotResume as exc:
+        print(f"nao-guide bench play: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        write_text_atomic(Path(args.json), json.dumps(result, indent=2) + "\n")
+    print_json({k: v for k, v in result.items() if k not in (RESUME_KEY, TRIAL_RECORDS)}, None)
     return 0
 
 
@@ -190,4 +200,6 @@ def register_bench(bench: Subparsers) -> None:
                    help="frames for the beater-head detection figures (0: skip)")
     p.add_argument("--json", metavar="FILE", help="also write the JSON here (after every trial, so a long run "
                    "stopped early keeps its figures so far)")
+    p.add_argument("--resume", action="store_true", help="go on from the trials the --json file holds (only if "
+                   "the same run, the same code, made it)")
     p.set_defaults(handler=_cmd_bench_play)
