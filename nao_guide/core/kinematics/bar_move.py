@@ -39,6 +39,8 @@ safe side for clearing the bars. A real NAO's are to be identified the same way.
 SPEED_ROUNDING = 1.001
 """A move stretched to the joints' top speed is stretched this much more (rounding must not exceed it)."""
 
+REPEATED_ROOT = 1e-9
+"""Roots of a servo model's recurrence closer than this are taken as one (critical damping)."""
 CEILING_ROUNDING = 1e-9
 """A path's gap (m) within this of the gap where it starts is taken as equal (rounding of the vectorised sums)."""
 
@@ -126,21 +128,33 @@ def lift_by_shoulder(head: Head, q: np.ndarray, height: float) -> np.ndarray:
 def follow(names: Sequence[str], trajectory: Trajectory, times: np.ndarray, dt: float) -> np.ndarray:
     """The joints' angles at `times` as they follow `trajectory` through their servo models, starting at rest
     on the trajectory's first pose. Each model, stepped by `dt` (semi-implicit Euler: speed, then angle), is
-    the recurrence e[k+1] = a1 e[k] + a2 e[k-1] + g d[k] of the lag e behind the start for the command's
-    d; run as a linear filter, one per joint, over the whole move at once."""
-    from scipy.signal import lfilter  # a second to import: not for every command that loads kinematics
-
+    the recurrence e[k+1] = a1 e[k] + a2 e[k-1] + g d[k] of the lag e behind the start for the command's d:
+    a linear filter, applied to the whole move at once as a convolution with its impulse response."""
     models = [ARM_SERVOS[n[1:] if n[1:] in ARM_SERVOS else n] for n in names]
     grid = np.arange(times[0], times[-1] + dt, dt)
     commands, _ = trajectory.sample_many(grid)
     start = commands[0]
+    n = len(grid)
+    size = 1 << (2 * n - 1).bit_length()
     out = np.empty_like(commands)
     for j, m in enumerate(models):
-        w2, c = m.frequency ** 2, 2.0 * m.damping * m.frequency
-        g = dt * dt * w2
-        a1, a2 = 2.0 - c * dt - g, -(1.0 - c * dt)
-        out[:, j] = start[j] + lfilter([0.0, g], [1.0, -a1, -a2], commands[:, j] - start[j])
+        response = _step_response(m, dt, n)
+        lag = np.fft.irfft(np.fft.rfft(commands[:, j] - start[j], size) * np.fft.rfft(response, size), size)[:n]
+        out[:, j] = start[j] + lag
     return np.column_stack([np.interp(times, grid, out[:, j]) for j in range(len(names))])
+
+
+def _step_response(model: ServoModel, dt: float, n: int) -> np.ndarray:
+    """h[k]: how the stepped model's angle answers a command of 1 held for one step at k = 0 (h[0] = 0,
+    h[1] = g, h[k] = a1 h[k-1] + a2 h[k-2]), in closed form through the recurrence's two roots."""
+    w2, c = model.frequency ** 2, 2.0 * model.damping * model.frequency
+    g = dt * dt * w2
+    a1, a2 = 2.0 - c * dt - g, -(1.0 - c * dt)
+    p1, p2 = np.roots([1.0, -a1, -a2]).astype(complex)
+    k = np.arange(n)
+    if abs(p1 - p2) < REPEATED_ROOT:  # critically damped: the two roots are one
+        return np.real(g * k * p1 ** np.maximum(k - 1, 0))
+    return np.real(g * (p1 ** k - p2 ** k) / (p1 - p2))
 
 
 def clearance(points: np.ndarray, bars: Sequence[BarSurface]) -> float:
