@@ -34,7 +34,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             print("nao-guide demo: --random makes its own scenarios; leave out --scenario", file=sys.stderr)
             return 2
         from nao_guide.bench.demo import run_random
-        from nao_guide.bench.resume import CannotResume
+        from nao_guide.bench.resume import RESUME_KEY, CannotResume
 
         try:
             summary = run_random(args.random, args.seed, args.song or DEMO_SONG, args.lang,
@@ -43,7 +43,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         except CannotResume as exc:
             print(f"nao-guide demo: {exc}", file=sys.stderr)
             return 2
-        brief = {k: v for k, v in summary.items() if k not in ("sessions", "resume_key")}
+        brief = {k: v for k, v in summary.items() if k not in ("sessions", RESUME_KEY)}
         print(json.dumps(brief, indent=2))
         ok = summary["placed_in_every_one"] and summary["songs_right"] == summary["scenarios"]
         return 0 if ok else 1

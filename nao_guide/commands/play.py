@@ -83,7 +83,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
 
 def not_heard_right(report: Any) -> dict[str, list[str]]:
-    """The notes the robot heard wrong or missed, by verdict ("E5 (note 3, bar 9)"); empty when every note
+    """The notes the robot heard wrong or missed, by verdict ("E5 (note 2, measure 1)"); empty when every note
     checked by ear was right, or nothing was checked (no microphone)."""
     out: dict[str, list[str]] = {}
     for n in report.notes:
