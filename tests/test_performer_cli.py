@@ -32,12 +32,13 @@ def test_play_a_song_file_in_the_simulation(tmp_path: Path, capsys: pytest.Captu
 
 def test_play_exits_3_and_names_the_notes_it_did_not_hear_right(tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    """Played to the end is not played right: a beater held 25 mm out along the stick, without servoing,
-    strikes beyond its bars, and the robot hears it; the exit code says so and the summary names the notes."""
+    """Played to the end is not played right: the left beater held 25 mm out along the stick, without
+    servoing, strikes beyond its bars, and the robot hears it (it learned its bars' sounds from the right
+    arm's strikes); the exit code says so and the summary names the notes."""
     song = tmp_path / "four.abc"
     song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
     held_out = tmp_path / "held_out.toml"
-    held_out.write_text('realism = "twin"\n[beaters.left]\nalong_mm = 25.0\n[beaters.right]\nalong_mm = 25.0\n')
+    held_out.write_text('realism = "twin"\n[beaters.left]\nalong_mm = 25.0\n')
     out_json = tmp_path / "played.json"
     code = main(["play", str(song), "--tempo", "120", "--scenario", str(held_out), "--no-servo",
                  "--json", str(out_json)])
@@ -49,6 +50,24 @@ def test_play_exits_3_and_names_the_notes_it_did_not_hear_right(tmp_path: Path,
     assert sum(len(v) for v in bad.values()) == 4 - summary["heard"]["right"] > 0
     named = [line for line in printed.splitlines() if line.startswith(("heard wrong: ", "heard missed: "))]
     assert named and all("(note " in line for line in named), printed
+
+
+def test_play_exits_4_when_it_could_not_learn_how_its_bars_sound(tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """Both beaters 25 mm out, no servoing: none of the learning strikes lands on its bar, so nothing can be
+    checked by ear; played to the end but not confirmed is not exit 0."""
+    song = tmp_path / "four.abc"
+    song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
+    held_out = tmp_path / "held_out.toml"
+    held_out.write_text('realism = "twin"\n[beaters.left]\nalong_mm = 25.0\n[beaters.right]\nalong_mm = 25.0\n')
+    out_json = tmp_path / "played.json"
+    code = main(["play", str(song), "--tempo", "120", "--scenario", str(held_out), "--no-servo",
+                 "--json", str(out_json)])
+    printed = capsys.readouterr().out
+    summary = json.loads(out_json.read_text())
+    assert summary["completed"] and code == 4, printed
+    assert "cannot tell the bars apart" in summary["not_checked_by_ear"]
+    assert any(line.startswith("not checked by ear: ") for line in printed.splitlines()), printed
 
 
 def test_play_refuses_a_wav_from_a_real_robot(capsys: pytest.CaptureFixture[str]) -> None:

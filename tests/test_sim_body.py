@@ -14,6 +14,7 @@ from nao_guide.core.tomlfile import FileProblem
 from nao_guide.robot.sim import scene
 from nao_guide.robot.sim.aim import strike_bar
 from nao_guide.robot.sim.body import LAB_BODY, Body, lab_body
+from nao_guide.robot.sim.body_dynamics import CREEP_REFERENCE_SPEED
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import default_scenario, load_scenario, scenario_from_text, with_overrides
 from nao_guide.robot.sim.world import Simulation
@@ -124,7 +125,8 @@ def test_the_grip_creeps_a_little_on_every_strike_and_it_adds_up():
         totals.append(math.degrees(s.dynamics.creep_total[LEFT]))
     assert len(s.hits.events) == 3
     assert totals[0] < totals[1] < totals[2]
-    assert 3 * 0.2 * 0.5 <= totals[-1] <= 3 * 0.2 * 1.5
+    shares = sum(e.speed for e in s.hits.events) / CREEP_REFERENCE_SPEED  # a contact's impulse: its speed
+    assert shares > 0 and shares * 0.2 * 0.5 <= totals[-1] <= shares * 0.2 * 1.5
     turned = 2 * math.degrees(math.acos(min(1.0, abs(float(np.dot(start, s.model.body_quat[beater]))))))
     assert turned == pytest.approx(totals[-1], rel=0.05)
     assert s.dynamics.creep_total[nm.Side.RIGHT] == 0.0

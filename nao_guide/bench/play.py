@@ -65,6 +65,8 @@ class Score(_Score):
     """Onset errors (s) of the notes played at TEMPO (a song too fast for the arms is played slower)."""
     strays: int = 0
     """Contacts that belong to no note (`scoring.stray_contacts`)."""
+    heard_against_truth: list[tuple[str, str]] = field(default_factory=list)
+    """(heard, outcome) of every note the ear checked: what it heard against what the hit events say."""
 
 
 @dataclass(frozen=True)
@@ -148,11 +150,14 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
             reports.append(report)
             notes = score_report(report, sim.hits.events).notes
             score.notes.extend(notes)
+            checks = {n.index: n.check.heard.value for n in report.notes if n.check is not None}
+            score.heard_against_truth.extend((checks[n.index], n.outcome) for n in notes if n.index in checks)
             if report.tempo == TEMPO:
                 score.onsets_at_tempo.extend(n.onset_error for n in notes if not math.isnan(n.onset_error))
             planned = report.planned or len(plan_song(song, tempo=TEMPO))
             score.notes.extend(_unplayed(planned - report.played))
-        score.strays = len(stray_contacts(reports, sim.hits.events))
+        played = reports + performer.tunings  # the learning strikes are notes too, not strays
+        score.strays = len(stray_contacts(played, sim.hits.events))
         return score, reports, performer
     finally:
         parts.close()
@@ -185,6 +190,9 @@ def _summary(score: Score, reports: list[PerformanceReport], performer: Performe
         "tempi": [r.tempo for r in reports],
         "servo_iterations": iterations, "servo_looks": performer.servo_looks,
         "strays": score.strays, "heard": heard, "pauses": sum(r.pauses for r in reports),
+        "heard_checked": len(score.heard_against_truth),
+        "heard_agree": sum(h == t for h, t in score.heard_against_truth),
+        "heard_right_not_right": sum(h == "right" and t != "right" for h, t in score.heard_against_truth),
         "reservos": sum(r.reservos for r in reports),
         "messages": [m for r in reports for m in r.messages],
     }
@@ -358,6 +366,14 @@ def _iterations(trials: list[Trial], key: str) -> dict[str, float]:
     return {"median": float(np.median(looks)) if looks else math.nan, "max": int(max(looks)) if looks else 0}
 
 
+def _listening(trials: list[Trial]) -> dict[str, Any]:
+    """The ear against the hit events over the servo sessions' notes it checked (right, wrong, missed)."""
+    checked = sum(t.servo.get("heard_checked", 0) for t in trials)
+    agree = sum(t.servo.get("heard_agree", 0) for t in trials)
+    return {"checked": checked, "agree": agree, "agreement": round(agree / checked, 4) if checked else math.nan,
+            "heard_right_but_not": sum(t.servo.get("heard_right_not_right", 0) for t in trials)}
+
+
 def _thesis_summary(trials: list[Trial], conditions: Conditions) -> dict[str, Any] | None:
     """The thesis' servo beside ours (None when it was not played)."""
     played = [t for t in trials if t.thesis_servo]
@@ -409,6 +425,7 @@ def summarize(trials: list[Trial], detection: dict[str, Any] | None, conditions:
                            "without_servo": sum(t.without_servo["strays"] for t in trials)},
         "heard": {"right": heard_ok, "wrong": sum(t.servo["heard"]["wrong"] for t in trials),
                   "missed": sum(t.servo["heard"]["missed"] for t in trials)},
+        "listening": _listening(trials),
         "reservos": sum(t.servo["reservos"] for t in trials),
         "beater_detection": detection,
         "conditions": conditions.__dict__,

@@ -23,6 +23,9 @@ EXIT_NOT_PLAYED = 1
 """The robot could not play (instrument not found or out of reach, a beater not seen or held wrong)."""
 EXIT_NOT_ALL_RIGHT = 3
 """The song was played to the end, but the robot heard notes wrong or missed (the summary names them)."""
+EXIT_NOT_HEARD = 4
+"""The song was played to the end, but the robot, with a microphone, could not check its notes by ear (it
+could not learn how its bars sound: the summary says why)."""
 
 
 def _progress(out: Any) -> Any:
@@ -67,7 +70,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
         robot, sim = parts.robot, parts.sim
         performer = parts.performer(progress=_progress(sys.stdout), servo_enabled=not args.no_servo)
         report = performer.play(song, args.tempo)
-        summary = _summary(report, robot)
+        summary = _summary(report, robot, performer.ear_problem)
         for line in summary["lines"]:
             print(line, flush=True)
         if args.wav and sim is not None:
@@ -79,7 +82,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
         for message in report.messages:
             print(f"nao-guide play: {message}", file=sys.stderr)
         return EXIT_NOT_PLAYED
-    return EXIT_NOT_ALL_RIGHT if not_heard_right(report) else 0
+    if not_heard_right(report):
+        return EXIT_NOT_ALL_RIGHT
+    return EXIT_NOT_HEARD if performer.ear_problem is not None else 0
 
 
 def not_heard_right(report: Any) -> dict[str, list[str]]:
@@ -93,7 +98,7 @@ def not_heard_right(report: Any) -> dict[str, list[str]]:
     return out
 
 
-def _summary(report: Any, robot: Robot) -> dict[str, Any]:
+def _summary(report: Any, robot: Robot, ear_problem: str | None = None) -> dict[str, Any]:
     lines = [(f"{'played' if report.completed else 'stopped after'} {report.played} of {report.planned} strikes"
               if report.planned else "did not play")
              + (f", {report.pauses} pause(s)" if report.pauses else "")
@@ -107,6 +112,9 @@ def _summary(report: Any, robot: Robot) -> dict[str, Any]:
         bad = not_heard_right(report)
         lines.extend(f"heard {verdict}: {', '.join(notes)}" for verdict, notes in bad.items())
         data["not_heard_right"] = bad
+    elif report.played and ear_problem is not None:
+        lines.append(f"not checked by ear: {ear_problem}")
+        data["not_checked_by_ear"] = ear_problem
     elif report.played:
         lines.append("not checked by ear (no microphone)")
     sim = robot.sim

@@ -1,14 +1,21 @@
 """The performer's ears while it plays: each note checked by sound (core/music/listening) as right, wrong or
 missed and counted; misses on the same bar pause the song to re-servo that arm (without servoing they are only
-counted)."""
+counted). Before its first song the robot learns how its bars sound (`tuning_piece`, `Listening.learning`):
+the ear knows the bars by what it heard of them, not by the instrument file's model of their partials."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from fractions import Fraction
+
+import numpy as np
 
 from nao_guide.core.instrument import Instrument
+from nao_guide.core.music.abc_writer import song_from_notes
+from nao_guide.core.music.bar_sounds import BarSounds
 from nao_guide.core.music.listening import Heard, check_note
+from nao_guide.core.music.song import Song, Tempo
 from nao_guide.core.nao_model import Side
 from nao_guide.core.player import PlannedStrike
 from nao_guide.performer.events import NoteHeard
@@ -18,21 +25,38 @@ from nao_guide.robot.base import Robot
 
 CHECK_SLACK = 0.01
 """The recording a note is checked on starts this much (s) before its window, so the window is all in it."""
+TUNING_BPM = 120.0
+"""The learning strikes, one bar a beat: half a second apart, each heard over what still rings of the last."""
+Strike = tuple[np.ndarray, int, float, int]
+"""A learning strike as heard: samples, their rate, the onset in seconds into them, the bar."""
+
+
+def tuning_piece(instrument: Instrument, bars: Sequence[int] | None = None) -> Song:
+    """Every bar (or each of `bars`) once, lowest first, a beat each."""
+    chosen = sorted(range(len(instrument.bars)) if bars is None else bars)
+    return song_from_notes("Every bar once" if bars is None else "Some bars again",
+                           [(Fraction(k), Fraction(1), (instrument.bars[i].midi,)) for k, i in enumerate(chosen)],
+                           instrument, tempo=Tempo(bpm=TUNING_BPM))
 
 
 class Listening:
     """One song's note checks; `tell` hears each check. Created for each play (the misses count per song)."""
 
     def __init__(self, robot: Robot, ear: Ear | None, instrument: Instrument, config: PlayConfig,
-                 servo_enabled: bool, tell: Callable[[NoteHeard], None]) -> None:
+                 servo_enabled: bool, tell: Callable[[NoteHeard], None], sounds: BarSounds | None,
+                 learning: list[Strike] | None = None) -> None:
         self.robot = robot
+        self.sounds = sounds
+        """The bars as this robot hears them; None: not learned (notes are not checked)."""
+        self.learning = learning
+        """Not None: the notes are learning strikes, kept here as heard instead of checked."""
         self.ear = ear
         self.instrument = instrument
         self.config = config
         self.servo_enabled = servo_enabled
         self.tell = tell
-        self.misses: dict[tuple[Side, int], int] = {}
-        """Wrong or missed notes so far, by arm and bar (reset when the arm is re-servoed)."""
+        self.misses: dict[Side, int] = {}
+        """Wrong or missed notes so far, by arm (reset when the arm is re-servoed)."""
 
     def listen(self, action: Action, plan: Sequence[PlannedStrike], report: PerformanceReport) -> None:
         """Check the note of the listen `action` (and its chord) by ear; raises Pause to re-servo an arm."""
@@ -47,10 +71,15 @@ class Listening:
         expected = tuple(sorted({plan[j].bar for j in chord}))
         # Other notes whose sound falls inside this one's window may sound without making it wrong.
         soon = tuple(sorted({plan[j].bar for j, other in enumerate(report.notes) if j not in chord
-                             and note.onset - cfg.early - cfg.before < other.onset < note.onset + cfg.after}))
-        start = note.onset - cfg.early - cfg.before - CHECK_SLACK
+                             and note.onset - cfg.listen_before < other.onset < note.onset + cfg.listen_after}))
+        start = note.onset - cfg.listen_before - CHECK_SLACK
         samples, rate = self.ear.listen(start, self.robot.time())
-        check = check_note(samples, rate, note.onset - start, expected, self.instrument, soon, cfg)
+        if self.learning is not None:
+            self.learning.append((samples, rate, note.onset - start, plan[i].bar))
+            return
+        if self.sounds is None:
+            return
+        check = check_note(samples, rate, note.onset - start, expected, self.instrument, self.sounds, soon, cfg)
         for j in chord:
             report.notes[j].check = check
         report.heard[check.heard.value] += 1
@@ -61,14 +90,14 @@ class Listening:
             return  # without servoing there is nothing to correct: the notes are only counted
         again = []
         for j in chord:
-            key = (plan[j].side, plan[j].bar)
-            self.misses[key] = self.misses.get(key, 0) + 1
-            if self.misses[key] >= self.config.misses_to_reservo:
-                self.misses[key] = 0
-                again.append(plan[j].side)
+            side = plan[j].side
+            self.misses[side] = self.misses.get(side, 0) + 1
+            if self.misses[side] >= self.config.misses_to_reservo:
+                self.misses[side] = 0
+                again.append(side)
         if again:
-            raise Pause(f"I missed {p.note} twice: I check my aim with the "
-                        f"{' and '.join(s.value for s in again)} beater", reservo=again)
+            raise Pause(f"I missed {p.note} and another note with my {' and '.join(s.value for s in again)} "
+                        f"beater: I check my aim with it", reservo=again)
 
 
-__all__ = ["CHECK_SLACK", "Listening"]
+__all__ = ["CHECK_SLACK", "TUNING_BPM", "Listening", "Strike", "tuning_piece"]

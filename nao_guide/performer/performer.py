@@ -13,6 +13,8 @@ from nao_guide.core.frames import apply, planar_yaw
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import BarTarget, ReachTable, load_reach_table
 from nao_guide.core.kinematics.bar_move import BarSurface, Head
+from nao_guide.core.music.bar_sounds import BarSounds
+from nao_guide.core.music.listening import learn_bar_sounds
 from nao_guide.core.music.song import Song
 from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion
@@ -33,7 +35,7 @@ from nao_guide.performer.events import (
     Status,
     Stopped,
 )
-from nao_guide.performer.listening import Listening
+from nao_guide.performer.listening import Listening, Strike, tuning_piece
 from nao_guide.performer.motion import Motion
 from nao_guide.performer.records import (
     DEFAULT_PLAY,
@@ -106,6 +108,16 @@ class Performer:
         self._stop = threading.Event()
         self._stop_requested_at = math.nan
         self.servo_looks = 0
+        self.bar_sounds: BarSounds | None = None
+        """How the bars sound to this robot here, learned before the first song (`learn_to_hear`)."""
+        self.tunings: list[PerformanceReport] = []
+        """The learning strikes as played (they touch the bars like any song's notes): every bar, then the
+        bars not heard on their own bar again after their arm was servoed again."""
+        self.ear_problem: str | None = None
+        """Why the notes could not be checked by ear, though there is an ear (None: they can be)."""
+        self.doubted: set[Side] = set()
+        """Arms whose aim the ear doubts (a learning strike not heard on its bar, a note of the last song
+        not heard right): servoed again before the next song, as the aim drifts over a session."""
 
     # --- telling -------------------------------------------------------------------------------------
     def _tell(self, event: PlayEvent) -> None:
@@ -250,8 +262,10 @@ class Performer:
                                   head_yaw)
 
     # --- playing ---------------------------------------------------------------------------------------
-    def prepare(self) -> bool:
-        """Perceive and (unless disabled) servo, if not done yet. False (with a message said) if it cannot."""
+    def prepare(self, report: PerformanceReport | None = None) -> bool:
+        """Perceive and (unless disabled) servo, if not done yet, learn how the bars sound (with an ear), and
+        servo again the arms the ear doubts (counted as `report`'s re-servos). False (with a message said)
+        if it cannot."""
         if self.T_torso_instrument is None:
             perception = self.perceive()
             if not perception.found or not perception.in_region:
@@ -260,7 +274,53 @@ class Performer:
             result = self.servo([s for s in SIDES if s not in self.estimates])
             if not result.ok:
                 return False
+        if self.ear is not None and self.config.listen and self.bar_sounds is None and not self.tunings:
+            self.learn_to_hear()
+        if self.servo_enabled and self.doubted:
+            sides = [s for s in SIDES if s in self.doubted]
+            self.doubted.clear()
+            for side in sides:
+                self.estimates.pop(side, None)
+            if report is not None:
+                report.reservos += 1
+            which = " and ".join(s.value for s in sides)
+            self._tell(Status(self.robot.time(), f"I did not hear every note of my {which} beater right: I check my "
+                              "aim again"))
+            if not self.servo(sides).ok:
+                return False
+            unheard = [i for i, ok in enumerate(self.bar_sounds.learned) if not ok] if self.bar_sounds else []
+            if unheard and len(self.tunings) == 1:
+                self.learn_to_hear(unheard)
         return True
+
+    @property
+    def tuning(self) -> PerformanceReport | None:
+        """The first learning strikes as played (every bar once), if they were."""
+        return self.tunings[0] if self.tunings else None
+
+    def learn_to_hear(self, bars: Sequence[int] | None = None) -> None:
+        """Strike every bar (or each of `bars`, again) once, listening: each bar's sound as this robot hears
+        it in this room, which the note checks tell the bars apart by. Without a bar heard on its own bar
+        the notes go unchecked; the arms that struck a bar not heard on it are doubted (servoed again)."""
+        if bars is None:
+            self._say("learn_to_hear")
+        piece = tuning_piece(self.instrument, bars)
+        tuning = PerformanceReport(piece.title, float(piece.tempo.bpm))
+        self.tunings.append(tuning)
+        strikes: list[Strike] = []
+        self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
+        try:
+            if not strikes:
+                raise ValueError("the learning strikes were not played")
+            self.bar_sounds = learn_bar_sounds([(x, onset, bar) for x, _, onset, bar in strikes], self.instrument,
+                                               strikes[0][1], self.config.listening, self.bar_sounds)
+        except ValueError as exc:
+            self.ear_problem = str(exc)
+            self._tell(Status(self.robot.time(), f"I cannot check my notes by ear: {exc}"))
+            return
+        self.ear_problem = None
+        self._tell(Status(self.robot.time(), f"I know how my bars sound: {self.bar_sounds.describe()}"))
+        self.doubted |= {n.planned.side for n in tuning.notes if not self.bar_sounds.learned[n.planned.bar]}
 
     def play(self, song: Song, tempo: float | None = None) -> PerformanceReport:
         """Play `song` (perceiving and servoing first if needed). Raises player.Unplayable / TooFast when the
@@ -269,37 +329,45 @@ class Performer:
         report = PerformanceReport(song.title or "untitled", bpm)
         self._stop_requested_at = math.nan
         try:
-            if not self.prepare():
+            if not self.prepare(report):
                 report.messages.append("could not get ready to play")
                 if self.servo_result is not None and not self.servo_result.ok:
                     report.messages.extend(servo_words(self.lang, m) for m in self.servo_result.messages)
                 self.safe_pose()
                 return report
-            targets = self.targets()
-            timing = self._timing(targets)
-            try:
-                plan = plan_song(song, self.instrument, tempo=tempo,
-                                 arm_of_bar=arm_of_bar(targets, self.config.servo.beyond_middle), timing=timing)
-            except Unplayable:
-                self.safe_pose()
-                raise
-            report.planned = len(plan)
-            report.notes = [NotePlayed(p, i, math.nan) for i, p in enumerate(plan)]
-            self._tell(Status(self.robot.time(), f"playing {report.title} at {bpm:g} beats a minute: "
-                              f"{len(plan)} strikes"))
-            if self._play_all(plan, targets, timing, report):
-                self.motion.wait_until(self.robot.time() + LAST_NOTE_RING)
-                report.completed = True
-                self._tell(Done(self.robot.time(), self._summary(report)))
-            self.safe_pose()
+            self._perform(song, tempo, report)
         except PerformanceStopped:
             self._halt(report)
         return report
 
+    def _perform(self, song: Song, tempo: float | None, report: PerformanceReport,
+                 learning: list[Strike] | None = None) -> None:
+        """Plan `song` where the instrument stands and play it into `report` (`learning`: the notes are
+        learning strikes, kept as heard)."""
+        bpm = report.tempo
+        targets = self.targets()
+        timing = self._timing(targets)
+        try:
+            plan = plan_song(song, self.instrument, tempo=tempo,
+                             arm_of_bar=arm_of_bar(targets, self.config.servo.beyond_middle), timing=timing)
+        except Unplayable:
+            self.safe_pose()
+            raise
+        report.planned = len(plan)
+        report.notes = [NotePlayed(p, i, math.nan) for i, p in enumerate(plan)]
+        self._tell(Status(self.robot.time(), f"playing {report.title} at {bpm:g} beats a minute: "
+                          f"{len(plan)} strikes"))
+        if self._play_all(plan, targets, timing, report, learning):
+            self.motion.wait_until(self.robot.time() + LAST_NOTE_RING)
+            report.completed = True
+            self._tell(Done(self.robot.time(), self._summary(report)))
+        self.safe_pose()
+
     def _play_all(self, plan: Sequence[PlannedStrike], targets: tuple[BarTarget, ...], timing: PlayTiming,
-                  report: PerformanceReport) -> bool:
+                  report: PerformanceReport, learning: list[Strike] | None = None) -> bool:
         """Play the plan, pausing and recovering as needed; False if it could not recover from a pause."""
-        listening = Listening(self.robot, self.ear, self.instrument, self.config, self.servo_enabled, self._tell)
+        listening = Listening(self.robot, self.ear, self.instrument, self.config, self.servo_enabled, self._tell,
+                              self.bar_sounds, learning)
         index = 0
         while index < len(plan):
             try:
@@ -320,6 +388,7 @@ class Performer:
                     return False
                 self._tell(Resumed(self.robot.time(), f"going on from note {index + 1} of {len(plan)}", index=index,
                                    total=len(plan)))
+        self.doubted |= {side for side, misses in listening.misses.items() if misses}
         return True
 
     def _next_unplayed(self, report: PerformanceReport) -> int:
@@ -397,7 +466,7 @@ class Performer:
 
     def _summary(self, report: PerformanceReport) -> str:
         text = f"played {report.played} of {report.planned} strikes"
-        if self.ear is not None and self.config.listen:
+        if self.ear is not None and self.config.listen and self.bar_sounds is not None:
             h = report.heard
             text += f"; heard {h['right']} right, {h['wrong']} wrong, {h['missed']} missed"
         return text

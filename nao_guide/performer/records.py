@@ -77,7 +77,8 @@ class PlayConfig:
     listen: bool = True
     """Check notes by ear when there is an ear."""
     misses_to_reservo: int = 2
-    """Missed or wrong notes on the same bar that make the robot re-servo that arm."""
+    """Missed or wrong notes of one arm (on any of its bars) that make the robot re-servo that arm: in a
+    lab a beater creeps in the hand and the arms warm up, so one arm's aim drifts over all its bars."""
     servo: ServoConfig = DEFAULT_SERVO
     servo_method: ServoMethod = "ours"
     """Which servo checks the aim: ours, or the thesis' (which finds the heads with HoughCircles,

@@ -1,13 +1,14 @@
 """Which bar sounded? Check each note by ear: a short recording around its onset -> right, wrong or missed.
 
-A struck bar starts a new vibration at its fundamental. Earlier notes still ring, so what counts is the sound
-that free ringing does not explain: the bars' vibrations are fitted to the sound just before the onset
-(each partial a decaying sinusoid at its known frequency), carried on into the time just after it, and
-taken away. What is left is new: its energy in each bar's band tells which bars were struck, even a bar
-struck again while it still rings (whose new vibration may partly cancel the old one, so that the sound
-gets no louder). The bar with the most new energy sounded; when no band has clearly more than the room's
-noise, nothing sounded (a missed note); when the expected bar is not among them, or another bar has nearly
-as much (two bars touched at once), the note was wrong.
+A stroke adds power to the bars it touched. The new power of a note is its spectrum just after the earliest
+moment an on-time stroke may come against the spectrum just before (`bar_sounds.new_sound_spectrum`: earlier
+notes ringing on, still or fading, add nothing), split over the bars' learned signatures (`BarSounds`):
+each bar's share says how loud it sounded. A bar sounded when its share stands out of the room's noise; the
+note is right when its bar (or every bar of its chord) sounded and nothing else sounded with it, missed when
+nothing sounded, or only another note's bar, or the sound came too late, and wrong when another bar sounded
+with it or instead of it, or it was damped at once (a beater left lying on it). A bar whose sound starts
+well after the loudest one's is not part of this stroke (a beater brushing a bar on its way off) and does not
+make the note wrong.
 
 Pure: it takes samples and returns a verdict. Where the samples come from (the simulation's microphone,
 later a real robot's) is the caller's business.
@@ -16,12 +17,24 @@ later a real robot's) is the caller's business.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
 
 from nao_guide.core.instrument import Instrument
+from nao_guide.core.music.bar_sounds import (
+    AFTER_SPANS,
+    FFT_SIZE,
+    SPAN,
+    BarSounds,
+    NewSound,
+    flank_bins,
+    fundamental_bins,
+    learn,
+    new_sound_spectrum,
+)
 
 
 class Heard(StrEnum):
@@ -33,40 +46,53 @@ class Heard(StrEnum):
 @dataclass(frozen=True)
 class ListeningConfig:
     early: float = 0.060
-    """A stroke this much before the onset still counts as on time (the ringing before it is fitted
-    from the sound before that)..."""
+    """A stroke this much before the onset still counts as on time (the new sound is measured from here)..."""
     late: float = 0.060
     """... and one this much after it; a new sound that starts later is not this note (it came late)."""
-    before: float = 0.050
-    """Seconds of sound before the earliest on-time stroke that tell what was already ringing."""
-    after: float = 0.100
-    """Seconds after the onset that must hold the new note."""
     sustain_gap: float = 0.070
     """A bar that sounded must still ring this long after the latest on-time stroke..."""
     sustain_length: float = 0.050
-    muted_ratio: float = 0.1
-    """... with at least this share of the energy it had just after it was struck (over windows this long):
-    a free bar keeps about 85 % for a tenth of a second; one with a beater left on it dies at once."""
+    muted_ratio: float = 0.03
+    """... with at least this share of what a free strike of it keeps then (`BarSounds.sustain`, over
+    windows this long): one with a beater left on it dies at once."""
     silent_ratio: float = 100.0
-    """... and down to within this factor (20 dB) of the room's noise in the band (so silent, but for the
+    """... and down to within this factor (20 dB) of the room's noise in its band (so silent, but for the
     other bars' ringing leaking in)."""
     band: float = 0.025
-    """Half-width of a bar's band around its fundamental, as a share of the frequency (bars a semitone
-    apart differ by 6 %)."""
-    min_gain_db: float = 20.0
-    """A bar sounded when its band gained at least this much over the room's noise in that band (a stroke
-    gains 49-58 dB in the twin; a beater let down onto two bars at 2 mm/s gained 16 dB, and at 15 dB that
-    faint press counted as the note, right, while it had touched two bars)..."""
-    second_ratio: float = 0.2
-    """... and a second bar gaining at least this share of the loudest one's new energy sounded too."""
-    attack_share: float = 0.1
-    """The new sound starts where its envelope (2.5 ms RMS) first reaches this share of its peak (a soft
-    stroke before a hard one still counts) and stands out of the noise."""
+    """Half-width of a bar's fundamental band in the damping check, as a share of the frequency."""
+    min_gain_db: float = 0.0
+    """A bar sounded when its share of the new power is at least this much over the room's noise power in
+    the whole analysis band (a tone fills few bins of it: a stroke at the simulated 0.3 m/s gains 10-30 dB)."""
+    second_ratio: float = 0.4
+    """A second bar struck at least this share as hard as the hardest (`BarSounds.strength`) sounded
+    too (a beater on two bars strikes both about alike; a brush of a neighbour on the way off is 15 dB
+    softer, and later)."""
+    fundamental_share: float = 0.05
+    """A bar not expected sounded only when its own fundamental's band holds at least this share of the new
+    power its signature puts there (a share the split gives a bar only for sharing overtones with the one
+    struck, or for the broad splash of a stroke's attack, has none)..."""
+    peak_contrast: float = 1.5
+    """... standing this many times above its flanks, bin for bin."""
+    min_jump: float = 5.0
+    """A sound's steepest rise (of its signature's bins that grew from one short frame to the next: a bar
+    struck again in anti-phase loses power at its fundamental while its other partials jump) tells when it
+    was struck only when it is this many times the median rise (a stroke's jump, not a fading sound's noise)."""
+    together: float = 0.030
+    """A second bar's sound that starts more than this after the loudest one's is another stroke."""
+    frame: float = 0.016
+    """Short frames (s) that tell when each bar's sound starts..."""
+    hop: float = 0.004
+    """... this far apart."""
+
+    @property
+    def listen_before(self) -> float:
+        """How long before the onset the recording must start for a verdict."""
+        return self.early + SPAN
 
     @property
     def listen_after(self) -> float:
         """How long after the onset the recording must go on for a verdict."""
-        return max(self.after, self.late + self.sustain_gap + self.sustain_length) + 0.01
+        return max(AFTER_SPANS * SPAN - self.early, self.late + self.sustain_gap + self.sustain_length) + 0.01
 
 
 DEFAULT_LISTENING = ListeningConfig()
@@ -78,146 +104,39 @@ class NoteCheck:
     expected: tuple[int, ...]
     """The bar(s) that should have sounded (two for a chord)."""
     sounded: tuple[int, ...]
-    """The bars judged to have sounded, loudest first."""
+    """The bars judged to have sounded with the stroke, the hardest struck first."""
     gain_db: float
-    """The loudest band's new energy over the noise in a band as wide."""
-
-
-def _power(x: np.ndarray, size: int, flat: bool = False) -> np.ndarray:
-    """Power spectrum with a Hann window, or (flat) a Tukey window that weighs the whole span alike but
-    its ends (a sound starting late in the span counts fully)."""
-    window = _tukey(len(x)) if flat else np.hanning(len(x))
-    return np.abs(np.fft.rfft((x - x.mean()) * window, size)) ** 2 / max(float((window ** 2).sum()), 1e-12)
-
-
-def _tukey(n: int, taper: float = 0.25) -> np.ndarray:
-    window = np.ones(n)
-    k = max(1, int(taper * n / 2))
-    ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(k) / k)
-    window[:k], window[n - k:] = ramp, ramp[::-1]
-    return window
-
-
-def _basis(t: np.ndarray, instrument: Instrument, sample_rate: int) -> np.ndarray:
-    """Columns: a cosine and a sine, decaying as the bar does, for every bar's first two partials below
-    the Nyquist frequency, and a constant."""
-    cols = [np.ones_like(t)]
-    for bar in instrument.bars:
-        for ratio, tau in list(zip(instrument.partials, instrument.decay_seconds, strict=True))[:2]:
-            f = bar.frequency * ratio
-            if f >= 0.45 * sample_rate:
-                continue
-            envelope = np.exp(-t / tau)
-            cols += [envelope * np.cos(2 * np.pi * f * t), envelope * np.sin(2 * np.pi * f * t)]
-    return np.column_stack(cols)
-
-
-@dataclass(frozen=True)
-class NewSound:
-    """What a recording holds around one onset that the ringing before it does not explain."""
-
-    gains: np.ndarray
-    """Each bar's new energy (band energy of what is left when the ringing is carried on and taken away)."""
-    noise: np.ndarray
-    """The room noise's energy in each bar's band (from the median spectrum level: tones fill few bins)."""
-    start: float
-    """When the new sound starts, seconds into the recording (NaN when nothing new stands out)."""
-    quiet: float
-    """Band energy of the room's noise alone over a `sustain_length` window (white: the median band)."""
-
-
-def new_sound(samples: np.ndarray, sample_rate: int, onset: float, instrument: Instrument,
-              config: ListeningConfig = DEFAULT_LISTENING) -> NewSound:
-    """The new sound around `onset` (seconds into `samples`): the bars' vibrations are fitted to the sound
-    before the earliest on-time stroke, carried on over [onset - early, onset + after] and taken away."""
-    n_before = round(config.before * sample_rate)
-    k_pre = round((onset - config.early) * sample_rate)
-    k_end = round((onset + config.after) * sample_rate)
-    lo = max(0, k_pre - n_before)
-    pre = np.asarray(samples[lo:max(0, k_pre)], float)
-    post = np.asarray(samples[max(0, k_pre):k_end], float)
-    n_post = k_end - k_pre
-    if len(pre) < n_before // 2 or len(post) < n_post * 3 // 4:
-        raise ValueError("the recording does not cover the note's onset with enough sound either side")
-    t_pre = (np.arange(len(pre)) + lo) / sample_rate
-    t_post = (np.arange(len(post)) + k_pre) / sample_rate
-    t0 = t_pre[0]
-    A = _basis(t_pre - t0, instrument, sample_rate)
-    weights = np.hanning(len(pre)) + 0.05
-    coef = np.linalg.lstsq(A * weights[:, None], pre * weights, rcond=None)[0]
-    carried = _basis(t_post - t0, instrument, sample_rate) @ coef
-    carried -= coef[0]  # the constant does not carry on
-    residual = post - carried
-    size = 1 << math.ceil(math.log2(max(len(post), 8192)))
-    p_new = _power(residual, size, flat=True)
-    p_noise = _power(pre - A @ coef, size)
-    freqs = np.fft.rfftfreq(size, 1.0 / sample_rate)
-    noise_per_bin = float(np.median(np.minimum(p_noise, p_new)))
-    gains = np.zeros(len(instrument.bars))
-    noise = np.zeros(len(instrument.bars))
-    for bar in instrument.bars:
-        in_band = _band(freqs, bar.frequency, config.band)
-        gains[bar.index] = float(p_new[in_band].sum())
-        noise[bar.index] = max(noise_per_bin * int(in_band.sum()), 1e-30)
-    # Where the new sound starts: its envelope first reaching a share of its peak, above the noise.
-    width = max(1, round(0.0025 * sample_rate))
-    envelope = np.sqrt(np.convolve((residual - residual.mean()) ** 2, np.ones(width) / width, mode="same"))
-    floor = 6.0 * float(np.std(pre - A @ coef)) if len(pre) else 0.0
-    level = max(config.attack_share * float(envelope.max(initial=0.0)), floor)
-    above = np.nonzero(envelope >= level)[0] if envelope.size and envelope.max() > floor else np.zeros(0, int)
-    start = float(t_post[above[0]]) if len(above) else math.nan
-    leftover = pre - A @ coef
-    quiet = float(np.median([band_energy(leftover, sample_rate, 0.0, config.sustain_length, bar.frequency, config)
-                             for bar in instrument.bars]))
-    return NewSound(gains, noise, start, quiet)
-
-
-def _band(freqs: np.ndarray, f: float, share: float) -> np.ndarray:
-    return (freqs >= f * (1 - share)) & (freqs <= f * (1 + share))
-
-
-def band_energy(samples: np.ndarray, sample_rate: int, start: float, length: float, frequency: float,
-                config: ListeningConfig = DEFAULT_LISTENING) -> float:
-    """Energy of `samples` in the band of a bar at `frequency` over [start, start + length) seconds."""
-    a = max(0, round(start * sample_rate))
-    x = np.asarray(samples[a:a + round(length * sample_rate)], float)
-    if len(x) < 8:
-        return 0.0
-    size = 1 << math.ceil(math.log2(max(len(x), 4096)))
-    return float(_power(x, size)[_band(np.fft.rfftfreq(size, 1.0 / sample_rate), frequency, config.band)].sum())
-
-
-def new_energy(samples: np.ndarray, sample_rate: int, onset: float, instrument: Instrument,
-               config: ListeningConfig = DEFAULT_LISTENING) -> tuple[np.ndarray, np.ndarray]:
-    """Each bar's new energy around `onset` and the room noise's energy in its band (see `new_sound`)."""
-    sound = new_sound(samples, sample_rate, onset, instrument, config)
-    return sound.gains, sound.noise
+    """The loudest bar's new power over the room's noise power in the analysis band."""
 
 
 def check_note(samples: np.ndarray, sample_rate: int, onset: float, expected: tuple[int, ...],
-               instrument: Instrument, allowed: tuple[int, ...] = (),
+               instrument: Instrument, sounds: BarSounds, allowed: tuple[int, ...] = (),
                config: ListeningConfig = DEFAULT_LISTENING) -> NoteCheck:
     """Did the bar(s) `expected` sound at `onset` (seconds into `samples`), on time, and keep ringing, and
-    nothing else? Bars in `allowed` (notes due just after this one) may sound without making it wrong.
-
-    Missed: nothing new sounded, only part of a chord, or the new sound started later than `late` after
-    the onset. Wrong: another bar sounded (or two at once), or the bar was damped at once (a beater left
-    lying on it). The recording should go on `config.listen_after` past the onset."""
-    sound = new_sound(samples, sample_rate, onset, instrument, config)
-    gains, noise = sound.gains, sound.noise
-    db = 10.0 * np.log10(np.maximum(gains, 1e-30) / noise)
-    order = [int(i) for i in np.argsort(-gains)]
-    loud = [i for i in order if db[i] >= config.min_gain_db]
-    gain_db = float(db[order[0]])
-    if not loud:
+    nothing else? `sounds`: the bars' signatures as this robot hears them (`bar_sounds.learn`). Bars in
+    `allowed` (notes due just after this one) may sound without making it wrong. The recording should start
+    `config.listen_before` before the onset and go on `config.listen_after` past it."""
+    if sounds.sample_rate != sample_rate:
+        raise ValueError(f"the bar sounds were learned at {sounds.sample_rate} Hz, the recording is {sample_rate} Hz")
+    sound = new_sound_spectrum(np.asarray(samples, float), sample_rate, onset - config.early, sounds.band)
+    shares = sounds.split(sound)
+    db = 10.0 * np.log10(np.maximum(shares, 1e-30) / sound.noise)
+    gain_db = float(db.max())
+    strength = sounds.strength(shares)
+    heard = [int(i) for i in np.argsort(-strength) if db[i] >= config.min_gain_db
+             and (i in expected or _rang_itself(sound, int(i), shares[i], sounds, instrument, config))]
+    if not heard:
         return NoteCheck(Heard.MISSED, expected, (), gain_db)
-    top = gains[loud[0]]
-    sounded = tuple(i for i in loud if gains[i] >= config.second_ratio * top)
-    if not math.isnan(sound.start) and sound.start > onset + config.late:
-        return NoteCheck(Heard.MISSED, expected, sounded, gain_db)  # it came late: not this note
+    loud = [i for i in heard if strength[i] >= config.second_ratio * strength[heard[0]]]
+    struck = strokes(samples, sample_rate, onset, loud, sounds, config)
+    first = struck[loud[0]].first
+    sounded = tuple(i for i in loud if not struck[i].first > first + config.together)
+    if first > onset + config.late or struck[loud[0]].last < onset - config.early - config.frame / 2:
+        return NoteCheck(Heard.MISSED, expected, sounded, gain_db)  # it came early or late: not this note
     unexpected = [i for i in sounded if i not in expected and i not in allowed]
-    if all(i in loud for i in expected) and not unexpected:
-        if _damped(samples, sample_rate, onset, expected, instrument, config, sound.quiet):
+    if all(i in sounded for i in expected) and not unexpected:
+        if _damped(samples, sample_rate, onset, expected, instrument, sounds, config,
+                   sound.noise / len(sound.before)):
             return NoteCheck(Heard.WRONG, expected, sounded, gain_db)
         return NoteCheck(Heard.RIGHT, expected, sounded, gain_db)
     if not unexpected:  # only part of a chord, or only a neighbouring note: this one did not sound
@@ -225,25 +144,133 @@ def check_note(samples: np.ndarray, sample_rate: int, onset: float, expected: tu
     return NoteCheck(Heard.WRONG, expected, sounded, gain_db)
 
 
-def _damped(samples: np.ndarray, sample_rate: int, onset: float, bars: tuple[int, ...], instrument: Instrument,
-            config: ListeningConfig, quiet: float) -> bool:
-    """Whether any of `bars` stopped ringing soon after it was struck: its band's energy after the latest
-    on-time stroke, against the most it had in a window as long starting anywhere an on-time stroke may,
-    and down to near the room's noise (`quiet`): a bar struck again while it rings may get quieter (the
-    new vibration partly cancelling the old one) but does not fall silent."""
+@dataclass(frozen=True)
+class Stroke:
+    """When a bar's sound started near a note's onset, told two ways: where its power first rose halfway
+    to its peak, and where it rose most steeply. A bar struck again while it rings may get no louder (the
+    first way finds no start), a bar whose overtones build up slowly rises most steeply late (the second
+    way finds it late); a stroke is on time when either way says so."""
+
+    first: float
+    """The earlier of the two, seconds into the recording."""
+    last: float
+    """The later of the two."""
+
+
+def _rang_itself(sound: NewSound, bar: int, share: float, sounds: BarSounds, instrument: Instrument,
+                 config: ListeningConfig) -> bool:
+    """Whether the new sound has `bar`'s own fundamental in it: its band holds a good part of what the
+    bar's signature puts there for its share, as a narrow peak above the flanks either side. A share the
+    split gives a bar for overtones it has in common with the one struck, or for the broad splash of a
+    stroke's attack, has no such peak."""
+    rate = sounds.sample_rate
+    own = fundamental_bins(instrument, rate, sounds.band)[bar]
+    flanks = flank_bins(instrument, rate, sounds.band)[bar]
+    energy = float(sound.added[own].sum())
+    density = energy / max(int(own.sum()), 1)
+    beside = float(sound.added[flanks].sum()) / max(int(flanks.sum()), 1)
+    return (energy >= config.fundamental_share * share * float(sounds.spectra[bar][own].sum())
+            and density >= config.peak_contrast * beside)
+
+
+def strokes(samples: np.ndarray, sample_rate: int, onset: float, bars: list[int], sounds: BarSounds,
+            config: ListeningConfig = DEFAULT_LISTENING) -> dict[int, Stroke]:
+    """When each of `bars` started to sound near `onset` (seconds into `samples`), from its signature's
+    power in short frames."""
+    frame = max(16, round(config.frame * sample_rate))
+    hop = max(1, round(config.hop * sample_rate))
+    a = max(0, round((onset - config.early - 4 * config.frame) * sample_rate))
+    b = min(len(samples) - frame, round((onset + config.late + 2 * config.together) * sample_rate))
+    begins = np.arange(a, max(a, b) + 1, hop)
+    x = np.asarray(samples, float)
+    frames = np.stack([x[k:k + frame] for k in begins]) * np.hanning(frame)
+    power = np.abs(np.fft.rfft(frames, axis=1)) ** 2
+    # Each signature summed into the short frames' coarse bins.
+    fine = np.fft.rfftfreq(FFT_SIZE, 1.0 / sample_rate)[sounds.band]
+    index = np.minimum(np.round(fine * frame / sample_rate).astype(int), power.shape[1] - 1)
+    centres = (begins + frame / 2) / sample_rate
+    rises = np.maximum(np.diff(power, axis=0), 0.0) if len(power) > 1 else np.zeros_like(power)
+    out: dict[int, Stroke] = {}
+    for bar in bars:
+        weights = np.bincount(index, weights=sounds.spectra[bar], minlength=power.shape[1])
+        level = power @ weights
+        peak = int(np.argmax(level))
+        base = float(level[:peak + 1].min())
+        half = int(np.nonzero(level[:peak + 1] >= base + 0.5 * (level[peak] - base))[0][0])
+        rise = rises @ weights
+        steepest = int(np.argmax(rise))
+        if rise[steepest] >= config.min_jump * float(np.median(rise)):  # a jump, not a fading sound's noise
+            times = sorted((float(centres[half]), float(centres[steepest + 1])))
+        else:
+            times = [float(centres[half])] * 2
+        out[bar] = Stroke(times[0], times[1])
+    return out
+
+
+def band_energy(samples: np.ndarray, sample_rate: int, start: float, length: float, frequency: float,
+                config: ListeningConfig = DEFAULT_LISTENING) -> float:
+    """Energy of `samples` in the fundamental band of a bar at `frequency` over [start, start + length) s."""
+    a = max(0, round(start * sample_rate))
+    x = np.asarray(samples[a:a + round(length * sample_rate)], float)
+    if len(x) < 8:
+        return 0.0
+    size = 1 << math.ceil(math.log2(max(len(x), 4096)))
+    window = np.hanning(len(x))
+    power = np.abs(np.fft.rfft((x - x.mean()) * window, size)) ** 2 / max(float((window ** 2).sum()), 1e-12)
+    freqs = np.fft.rfftfreq(size, 1.0 / sample_rate)
+    return float(power[(freqs >= frequency * (1 - config.band)) & (freqs <= frequency * (1 + config.band))].sum())
+
+
+def learn_bar_sounds(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrument, sample_rate: int,
+                     config: ListeningConfig = DEFAULT_LISTENING, known: BarSounds | None = None) -> BarSounds:
+    """The bars' signatures from learning strikes, (samples, onset in seconds into them, bar) each, on top of
+    the bars `known` learned already, and how much of each bar's ringing a free strike keeps
+    (`BarSounds.sustain`, for the damping check)."""
+    sounds = learn([(x, onset - config.early, bar) for x, onset, bar in strikes], instrument, sample_rate, known)
+    kept: dict[int, float] = ({i: k for i, k in enumerate(known.sustain) if known.learned[i]}
+                              if known is not None and known.sustain else {})
+    for samples, onset, bar in strikes:
+        if sounds.learned[bar] and not (known is not None and known.learned[bar]):
+            struck, later = _struck_and_later(samples, sample_rate, onset, instrument.bars[bar].frequency, config)
+            if struck > 0 and not math.isnan(later):
+                kept[bar] = min(1.0, later / struck)
+    if not kept:
+        return sounds
+    sustain = [kept.get(b.index, float(np.median(list(kept.values())))) for b in instrument.bars]
+    return replace(sounds, sustain=tuple(sustain))
+
+
+def _struck_and_later(samples: np.ndarray, sample_rate: int, onset: float, frequency: float,
+                      config: ListeningConfig) -> tuple[float, float]:
+    """A fundamental band's most energy over a `sustain_length` window starting anywhere an on-time stroke
+    may, and its energy `sustain_gap` after the latest one (NaN: the recording is too short)."""
     length = config.sustain_length
     late = onset + config.late + config.sustain_gap
-    if round((late + length) * sample_rate) > len(samples):
-        return False  # the recording is too short to tell
     starts = np.arange(onset - config.early, onset + config.late + 1e-9, 0.01)
+    struck = max(band_energy(samples, sample_rate, float(t), length, frequency, config) for t in starts)
+    if round((late + length) * sample_rate) > len(samples):
+        return struck, math.nan
+    return struck, band_energy(samples, sample_rate, late, length, frequency, config)
+
+
+def _damped(samples: np.ndarray, sample_rate: int, onset: float, bars: tuple[int, ...], instrument: Instrument,
+            sounds: BarSounds, config: ListeningConfig, noise_per_bin: float) -> bool:
+    """Whether any of `bars` stopped ringing soon after it was struck: its fundamental band's energy after
+    the latest on-time stroke against the most it had just after a stroke, below `muted_ratio` of what a
+    free strike keeps (`sounds.sustain`) and down to near the room's noise (`noise_per_bin`: its power in
+    one FFT_SIZE bin): a bar struck again while it rings may get quieter (the new vibration partly
+    cancelling the old one) but does not fall silent."""
     for b in bars:
         f = instrument.bars[b].frequency
-        struck = max(band_energy(samples, sample_rate, float(t), length, f, config) for t in starts)
-        later = band_energy(samples, sample_rate, late, length, f, config)
-        if later < config.muted_ratio * struck and later < config.silent_ratio * quiet:
+        struck, later = _struck_and_later(samples, sample_rate, onset, f, config)
+        if math.isnan(later):
+            return False  # the recording is too short to tell
+        keeps = sounds.sustain[b] if sounds.sustain else 1.0
+        quiet = noise_per_bin * 2.0 * config.band * f / (sample_rate / FFT_SIZE)
+        if later < config.muted_ratio * keeps * struck and later < config.silent_ratio * quiet:
             return True
     return False
 
 
-__all__ = ["DEFAULT_LISTENING", "Heard", "ListeningConfig", "NewSound", "NoteCheck", "band_energy", "check_note",
-           "new_energy", "new_sound"]
+__all__ = ["DEFAULT_LISTENING", "Heard", "ListeningConfig", "NoteCheck", "Stroke", "band_energy", "check_note",
+           "learn_bar_sounds", "strokes"]

@@ -17,6 +17,10 @@ from nao_guide.robot.sim.hits import HitDetector
 
 HEAT_INTERVAL = 0.01
 """How often the motors' temperatures are brought up to date, s (they change over minutes)."""
+CREEP_REFERENCE_SPEED = 0.3
+"""Impact speed (m/s) at which a contact turns the grip by grip_creep_deg: the strike motion's. The turn is
+the bar's reaction impulse, which grows with the speed: a bounce a few milliseconds after a stroke, at a
+third of its speed, turns it a third as far (counted as a whole strike, bounces tripled the creep)."""
 CREEP_JITTER = 0.5
 """Each strike turns the grip by grip_creep_deg times 1 ± this (uniformly): no two strikes are alike."""
 CREEP_STREAM = 0xC4EE
@@ -77,7 +81,7 @@ class BodyDynamics:
         if self.creep > 0.0 and len(self.hits.events) != self._seen:
             for event in self.hits.events[self._seen:]:
                 if event.kind != NOT_A_STRIKE:
-                    self._turn_grip(event.side)
+                    self._turn_grip(event.side, event.speed)
             self._seen = len(self.hits.events)
         self._steps += 1
         if self.heat is None or self._steps % self._heat_steps:
@@ -89,10 +93,11 @@ class BodyDynamics:
         """A person put the beater back in the hand: its creep starts again."""
         self.creep_total[side] = 0.0
 
-    def _turn_grip(self, side: nm.Side) -> None:
+    def _turn_grip(self, side: nm.Side, speed: float) -> None:
         """The bar's reaction pushes the head up: the stick turns about the grip, about the horizontal axis
-        across the stick, by this strike's share of creep."""
-        angle = self.creep * (1.0 + self._rng.uniform(-CREEP_JITTER, CREEP_JITTER))
+        across the stick, by this contact's share of creep (its impulse: its speed)."""
+        share = speed / CREEP_REFERENCE_SPEED
+        angle = self.creep * share * (1.0 + self._rng.uniform(-CREEP_JITTER, CREEP_JITTER))
         b, w = self._beater[side], self._wrist[side]
         stick = self.data.xmat[b].reshape(3, 3)[:, 0]
         across = np.cross(stick, UP)
