@@ -75,9 +75,11 @@ class MoveConfig:
     `lift` up to `max_lift`): the first that clears the bars is taken."""
     lift_at: float = 0.4
     """Where the lifted key sits in the move (share of its duration): early, because the arm lags."""
-    clearance: float = 0.004
+    clearance: float = 0.006
     """Least predicted gap between the head and any bar it passes over: measured against the simulated arm,
-    the prediction is within 1.5 mm on a move to a neighbour and 4.4 mm on a leap of four bars."""
+    the prediction is within 1.5 mm on a move to a neighbour and 4.4 mm on a leap of four bars; in the lab
+    (sagging, warming arms, beaters creeping in the hand) 4 mm left the heads brushing the next bar after
+    a strike (89 stray contacts in two bench play trials; 6 mm: 7). A hovering head leaves about 7 mm."""
     ready_above: float = 0.006
     """The strike may start once the predicted head stays no more than this above its place over the goal
     bar (it is still coming down from the lift, or the lagging arm holds it up): a strike started higher
