@@ -20,6 +20,19 @@ from nao_guide.core.frames import instrument_pose, planar_yaw
 
 
 @dataclass(frozen=True)
+class RegionMargin:
+    """How far beyond the accepted region a pose may be seen and still be played, if every bar is in reach."""
+
+    distance: float = 0.008
+    """Metres, along x, y and in height: the camera's mount and head-joint errors bias a lab robot's
+    estimate by 2-9 mm (bench vision)."""
+    yaw: float = math.radians(2.0)
+
+
+NEAR_MARGIN = RegionMargin()
+
+
+@dataclass(frozen=True)
 class AcceptedRegion:
     """Instrument-centre tolerances in the torso frame, metres and radians."""
 
@@ -46,6 +59,19 @@ class AcceptedRegion:
             and abs(y) <= self.y_tolerance
             and abs(planar_yaw(T_torso_instrument)) <= self.yaw_tolerance
             and abs(z - self.nominal_height) <= self.height_tolerance
+        )
+
+    def near(self, T_torso_instrument: np.ndarray, margin: RegionMargin | None = None) -> bool:
+        """Whether a pose is in the region grown by `margin` on every side (default NEAR_MARGIN): a pose seen
+        just outside may be inside (the camera's pose on the head is only known to a few millimetres), and
+        the robot plays there if every bar is within reach (the caller checks that)."""
+        m = margin or NEAR_MARGIN
+        x, y, z = T_torso_instrument[:3, 3]
+        return bool(
+            self.x_min - m.distance <= x <= self.x_max + m.distance
+            and abs(y) <= self.y_tolerance + m.distance
+            and abs(planar_yaw(T_torso_instrument)) <= self.yaw_tolerance + m.yaw
+            and abs(z - self.nominal_height) <= self.height_tolerance + m.distance
         )
 
     def corners(self) -> list[np.ndarray]:

@@ -11,7 +11,7 @@ import numpy as np
 
 from nao_guide.core.frames import apply, planar_yaw
 from nao_guide.core.instrument import Instrument
-from nao_guide.core.kinematics import BarTarget, ReachTable, load_reach_table
+from nao_guide.core.kinematics import BarTarget, ReachTable, bar_targets, load_reach_table
 from nao_guide.core.kinematics.bar_move import BarSurface, Head
 from nao_guide.core.music.bar_sounds import BarSounds
 from nao_guide.core.music.listening import learn_bar_sounds
@@ -171,7 +171,8 @@ class Performer:
             last = det
             if det.found and det.T_torso_instrument is not None:
                 T = det.T_torso_instrument
-                inside = self.region.contains(T)
+                inside = self.region.contains(T) or (self.region.near(T) and all(
+                    t.sides for t in bar_targets(T, self.instrument, table=self.table)))
                 x, y, _ = T[:3, 3]
                 where = (f"{x * 1000:.0f} mm ahead, {y * 1000:+.0f} mm to the side, turned "
                          f"{math.degrees(planar_yaw(T)):+.1f} degrees")
