@@ -75,7 +75,12 @@ def test_play_through_libqi_gets_every_note_right_as_in_process(virtual_nao, twi
     hits = [h for h in room.hits(song_from) if h["kind"] != "resting"]
     assert [(h["note"], h["side"]) for h in hits] == played  # every note on its bar, with its arm, once
     assert all(h["kind"] == "bar" for h in hits)  # never two bars, the frame or the table
-    assert notes_of(local_out.splitlines()) == played  # the same notes as in the in-process simulation
+    # The same notes as in the in-process simulation, whose robot has an ear: it first strikes every bar once
+    # to learn how they sound (a NAO client has no ear yet).
+    local = local_out.splitlines()
+    song_starts = [i for i, line in enumerate(local) if line.startswith("status: playing")
+                   and "Every bar once" not in line]
+    assert song_starts and notes_of(local[song_starts[0]:]) == played
     assert "TEST HELPER (simulation ground truth): 17 right, 0 wrong, 0 missed of 17 notes" in local_out
     beats = np.array([0, 1, 2, 4, 5, 6, 8, 8.5, 9, 9.5, 10, 10.5, 11, 11.5, 12, 13, 14]) * 0.6
     errors = np.abs(np.diff([h["time"] for h in hits]) - np.diff(beats))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import wave
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -30,20 +31,25 @@ def test_play_a_song_file_in_the_simulation(tmp_path: Path, capsys: pytest.Captu
         assert w.getnframes() > w.getframerate()  # the notes and their ringing
 
 
+def _four_notes_unservoed(tmp_path: Path, capsys: pytest.CaptureFixture[str], beaters: str) -> tuple[int, str, Any]:
+    """`play` of four notes without servoing in the twin with the beaters as `beaters` (TOML tables) says:
+    the exit code, what it printed, its JSON summary."""
+    song = tmp_path / "four.abc"
+    song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
+    held_out = tmp_path / "held_out.toml"
+    held_out.write_text('realism = "twin"\n' + beaters)
+    out_json = tmp_path / "played.json"
+    code = main(["play", str(song), "--tempo", "120", "--scenario", str(held_out), "--no-servo",
+                 "--json", str(out_json)])
+    return code, capsys.readouterr().out, json.loads(out_json.read_text())
+
+
 def test_play_exits_3_and_names_the_notes_it_did_not_hear_right(tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
     """Played to the end is not played right: the left beater held 25 mm out along the stick, without
     servoing, strikes beyond its bars, and the robot hears it (it learned its bars' sounds from the right
     arm's strikes); the exit code says so and the summary names the notes."""
-    song = tmp_path / "four.abc"
-    song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
-    held_out = tmp_path / "held_out.toml"
-    held_out.write_text('realism = "twin"\n[beaters.left]\nalong_mm = 25.0\n')
-    out_json = tmp_path / "played.json"
-    code = main(["play", str(song), "--tempo", "120", "--scenario", str(held_out), "--no-servo",
-                 "--json", str(out_json)])
-    printed = capsys.readouterr().out
-    summary = json.loads(out_json.read_text())
+    code, printed, summary = _four_notes_unservoed(tmp_path, capsys, "[beaters.left]\nalong_mm = 25.0\n")
     assert summary["completed"], printed
     assert code == 3, printed
     bad = summary["not_heard_right"]
@@ -56,15 +62,8 @@ def test_play_exits_4_when_it_could_not_learn_how_its_bars_sound(tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
     """Both beaters 25 mm out, no servoing: none of the learning strikes lands on its bar, so nothing can be
     checked by ear; played to the end but not confirmed is not exit 0."""
-    song = tmp_path / "four.abc"
-    song.write_text("X:1\nT:Four notes\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\nC E G c |]\n")
-    held_out = tmp_path / "held_out.toml"
-    held_out.write_text('realism = "twin"\n[beaters.left]\nalong_mm = 25.0\n[beaters.right]\nalong_mm = 25.0\n')
-    out_json = tmp_path / "played.json"
-    code = main(["play", str(song), "--tempo", "120", "--scenario", str(held_out), "--no-servo",
-                 "--json", str(out_json)])
-    printed = capsys.readouterr().out
-    summary = json.loads(out_json.read_text())
+    code, printed, summary = _four_notes_unservoed(
+        tmp_path, capsys, "[beaters.left]\nalong_mm = 25.0\n[beaters.right]\nalong_mm = 25.0\n")
     assert summary["completed"] and code == 4, printed
     assert "cannot tell the bars apart" in summary["not_checked_by_ear"]
     assert any(line.startswith("not checked by ear: ") for line in printed.splitlines()), printed

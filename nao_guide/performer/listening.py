@@ -1,6 +1,6 @@
 """The performer's ears while it plays: each note checked by sound (core/music/listening) as right, wrong or
-missed and counted; misses on the same bar pause the song to re-servo that arm (without servoing they are only
-counted). Before its first song the robot learns how its bars sound (`tuning_piece`, `Listening.learning`):
+missed and counted; two misses by one arm pause the song to re-servo that arm, one left at the song's end has
+it re-servoed before the next (without servoing they are only counted). Before its first song the robot learns how its bars sound (`tuning_piece`, `Listening.learning`):
 the ear knows the bars by what it heard of them, not by the instrument file's model of their partials."""
 
 from __future__ import annotations
