@@ -80,3 +80,22 @@ def test_bench_play_goes_on_after_the_trials_it_kept(tmp_path: Path, monkeypatch
     assert [n for n in played[8:]] == ["bench-play-2"] * 4 + ["bench-play-3"] * 4
     assert result["trials"] == 4 and result["notes"] == 40 and result["correct_rate"] == 0.9
     assert [t["index"] for t in json.loads(path.read_text())["trial_records"]] == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize("command", [["bench", "play", "--trials", "1"], ["demo", "--random", "1"]])
+def test_a_second_run_on_the_same_json_file_is_stopped_before_it_overwrites(tmp_path: Path, command: list[str],
+                                                                             capsys: pytest.CaptureFixture[str]
+                                                                             ) -> None:
+    """Two long runs given one --json file would overwrite each other's figures after every trial: while one
+    holds the file, another stops at once, saying so; once it is done, the file is free again."""
+    from nao_guide.bench.resume import sole_writer
+    from nao_guide.cli import main
+
+    path = tmp_path / "figures.json"
+    with sole_writer(path):
+        assert main([*command, "--json", str(path)]) == 2
+        assert "another run is keeping its figures there" in capsys.readouterr().err
+        assert not path.exists()
+    with sole_writer(path):  # free again, and no lock file left behind after
+        pass
+    assert not Path(f"{path}.lock").exists()

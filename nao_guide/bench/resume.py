@@ -9,9 +9,12 @@ and any uncommitted change to it), since figures from two versions of the robot 
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -67,4 +70,26 @@ def resumed(path: Path | str | None, key: dict[str, Any], items: str) -> dict[st
     return data
 
 
-__all__ = ["RESUME_KEY", "CannotResume", "code_identity", "resumed", "run_key"]
+@contextmanager
+def sole_writer(path: Path | str | None) -> Iterator[None]:
+    """Hold the lock of `path` (a `FILE.lock` beside it) while a run keeps its figures there: a second run
+    given the same file stops at once (CannotResume) instead of overwriting the first's figures with its
+    own after every trial. No file, no lock."""
+    if path is None:
+        yield
+        return
+    lock = Path(f"{path}.lock")
+    with open(lock, "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise CannotResume(f"{path}: another run is keeping its figures there now; wait for it to end, "
+                               "or give this run another --json file") from None
+        try:
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+__all__ = ["RESUME_KEY", "CannotResume", "code_identity", "resumed", "run_key", "sole_writer"]

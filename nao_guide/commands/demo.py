@@ -34,12 +34,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             print("nao-guide demo: --random makes its own scenarios; leave out --scenario", file=sys.stderr)
             return 2
         from nao_guide.bench.demo import run_random
-        from nao_guide.bench.resume import RESUME_KEY, CannotResume
+        from nao_guide.bench.resume import RESUME_KEY, CannotResume, sole_writer
 
         try:
-            summary = run_random(args.random, args.seed, args.song or DEMO_SONG, args.lang,
-                                 progress=progress_to_stderr, json_path=args.json,
-                                 realism=args.realism, resume=args.resume)
+            with sole_writer(args.json):
+                summary = run_random(args.random, args.seed, args.song or DEMO_SONG, args.lang,
+                                     progress=progress_to_stderr, json_path=args.json,
+                                     realism=args.realism, resume=args.resume)
         except CannotResume as exc:
             print(f"nao-guide demo: {exc}", file=sys.stderr)
             return 2

@@ -171,17 +171,18 @@ def _cmd_bench_play(args: argparse.Namespace) -> int:
     conditions = Conditions(profiles=profiles, max_grip_mm=args.max_grip, thesis_servo=not args.no_thesis_servo,
                             realism=args.realism)
     from nao_guide.bench.play import TRIAL_RECORDS
-    from nao_guide.bench.resume import RESUME_KEY, CannotResume
+    from nao_guide.bench.resume import RESUME_KEY, CannotResume, sole_writer
 
     try:
-        result = run_play_benchmark(args.trials, args.seed, args.detection_frames, conditions, args.notes,
-                                    progress=progress_to_stderr, json_path=Path(args.json) if args.json else None,
-                                    resume=args.resume)
+        with sole_writer(args.json):
+            result = run_play_benchmark(args.trials, args.seed, args.detection_frames, conditions, args.notes,
+                                        progress=progress_to_stderr,
+                                        json_path=Path(args.json) if args.json else None, resume=args.resume)
+            if args.json:
+                write_text_atomic(Path(args.json), json.dumps(result, indent=2) + "\n")
     except CannotResume as exc:
         print(f"nao-guide bench play: {exc}", file=sys.stderr)
         return 2
-    if args.json:
-        write_text_atomic(Path(args.json), json.dumps(result, indent=2) + "\n")
     print_json({k: v for k, v in result.items() if k not in (RESUME_KEY, TRIAL_RECORDS)}, None)
     return 0
 

@@ -1,7 +1,8 @@
 """The performer's ears while it plays: each note checked by sound (core/music/listening) as right, wrong or
 missed and counted; two misses by one arm pause the song to re-servo that arm, one left at the song's end has
-it re-servoed before the next (without servoing they are only counted). Before its first song the robot learns how its bars sound (`tuning_piece`, `Listening.learning`):
-the ear knows the bars by what it heard of them, not by the instrument file's model of their partials."""
+it re-servoed before the next (without servoing they are only counted). Before its first song the robot
+learns how its bars sound (`tuning_piece`, `Listening.learning`): the ear knows the bars by what it heard of
+them, not by the instrument file's model of their partials."""
 
 from __future__ import annotations
 
