@@ -29,7 +29,7 @@ same length, so a tone that only rings on has the same spectrum in both (a longe
 higher). Tried and left: two windows of 80 ms after one before (a note struck again compared with its
 ringing just before: fewer right, the low bars' learning strikes less sure), and carrying each bin's
 ringing on as a decaying complex sinusoid fitted over the frames before (a room's reverberation does not
-follow one: 40 of 240 lab notes wrong), and a shorter window before, its tones scaled to the longer one's
+follow one: 24 to 42 of 240 lab notes heard wrong), and a shorter window before, its tones scaled to the longer one's
 (a note a quarter of a second before then out of it: more lab notes heard wrong, not fewer)."""
 AFTER_SPANS = 1
 """Windows after the earliest on-time stroke: together they reach past the latest one."""
@@ -54,8 +54,8 @@ NNLS_TOLERANCE = 1e-9
 
 
 def power_spectrum(x: np.ndarray) -> np.ndarray:
-    """Hann-windowed power spectrum (FFT_SIZE points), normalised so a tone's peak does not depend on the
-    window's length only through its energy (same-length windows compare alike)."""
+    """Power spectrum (FFT_SIZE points) of `x` under a Tukey window (TAPER), normalised by the window's energy
+    (so windows of the same length compare alike)."""
     x = np.asarray(x, float)
     window = _tukey(len(x))
     return np.abs(np.fft.rfft((x - x.mean()) * window, FFT_SIZE)) ** 2 / max(float((window ** 2).sum()), 1e-12)
