@@ -189,7 +189,7 @@ def _summary(score: Score, reports: list[PerformanceReport], performer: Performe
         "strays": score.strays, "heard": heard, "pauses": sum(r.pauses for r in reports),
         "heard_checked": len(score.heard_against_truth),
         "heard_agree": sum(h == t for h, t in score.heard_against_truth),
-        "heard_right_not_right": sum(h == "right" and t != "right" for h, t in score.heard_against_truth),
+        "heard_right_but_not": sum(h == "right" and t != "right" for h, t in score.heard_against_truth),
         "reservos": sum(r.reservos for r in reports),
         "messages": [m for r in reports for m in r.messages],
     }
@@ -286,7 +286,7 @@ def _listening(trials: list[Trial]) -> dict[str, Any]:
     checked = sum(t.servo.get("heard_checked", 0) for t in trials)
     agree = sum(t.servo.get("heard_agree", 0) for t in trials)
     return {"checked": checked, "agree": agree, "agreement": round(agree / checked, 4) if checked else math.nan,
-            "heard_right_but_not": sum(t.servo.get("heard_right_not_right", 0) for t in trials)}
+            "heard_right_but_not": sum(t.servo.get("heard_right_but_not", 0) for t in trials)}
 
 
 def _thesis_summary(trials: list[Trial], conditions: Conditions) -> dict[str, Any] | None:

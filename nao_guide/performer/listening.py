@@ -34,8 +34,9 @@ Strike = tuple[np.ndarray, int, float, int]
 
 def tuning_piece(instrument: Instrument, bars: Sequence[int] | None = None) -> Song:
     """Every bar (or each of `bars`) once, lowest first, a beat each."""
-    chosen = sorted(range(len(instrument.bars)) if bars is None else bars)
-    return song_from_notes("Every bar once" if bars is None else "Some bars again",
+    chosen = sorted(range(len(instrument.bars)) if bars is None else set(bars))
+    every = len(chosen) == len(instrument.bars)
+    return song_from_notes("Every bar once" if every else "Some bars again",
                            [(Fraction(k), Fraction(1), (instrument.bars[i].midi,)) for k, i in enumerate(chosen)],
                            instrument, tempo=Tempo(bpm=TUNING_BPM))
 

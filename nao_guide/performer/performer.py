@@ -305,7 +305,13 @@ class Performer:
         the notes go unchecked; the arms that struck a bar not heard on it are doubted (servoed again)."""
         if bars is None:
             self._say("learn_to_hear")
-        piece = tuning_piece(self.instrument, bars)
+        reached = [t.index for t in self.targets() if t.sides]  # a bar no arm reaches is not struck
+        chosen = [b for b in (reached if bars is None else bars) if b in reached]
+        if not chosen:
+            if self.bar_sounds is None:
+                self.ear_problem = "no bar to learn from is within reach"
+            return
+        piece = tuning_piece(self.instrument, chosen)
         tuning = PerformanceReport(piece.title, float(piece.tempo.bpm))
         self.tunings.append(tuning)
         strikes: list[Strike] = []

@@ -31,8 +31,6 @@ ringing just before: fewer right, the low bars' learning strikes less sure), and
 ringing on as a decaying complex sinusoid fitted over the frames before (a room's reverberation does not
 follow one: 24 to 42 of 240 lab notes heard wrong), and a shorter window before, its tones scaled to the longer one's
 (a note a quarter of a second before then out of it: more lab notes heard wrong, not fewer)."""
-AFTER_SPANS = 1
-"""Windows after the earliest on-time stroke: together they reach past the latest one."""
 FFT_SIZE = 4096
 TAPER = 0.25
 """Share of a window's length in its cosine tapers (Tukey): the rest weighs the sound alike, so a stroke late
@@ -93,16 +91,16 @@ class NewSound:
 
 
 def new_sound_spectrum(samples: np.ndarray, sample_rate: int, start: float, band: np.ndarray) -> NewSound:
-    """The new sound from `start` (seconds into `samples`): each of AFTER_SPANS windows of SPAN after it
-    against the SPAN just before it, the most any of them added in each bin. What rang before only fades
-    (a room's reverberation makes its level waver a little), so it adds nothing; a stroke adds its bar's
-    overtones, which die fast, even where it meets the old ringing's fundamental out of phase."""
+    """The new sound from `start` (seconds into `samples`): the SPAN after it against the SPAN just before
+    it. What rang before only fades (a room's reverberation makes its level waver a little), so it adds
+    nothing; a stroke adds its bar's overtones, which die fast, even where it meets the old ringing's
+    fundamental out of phase."""
     k = round(start * sample_rate)
     n = round(SPAN * sample_rate)
-    if k - n < 0 or k + AFTER_SPANS * n > len(samples):
+    if k - n < 0 or k + n > len(samples):
         raise ValueError("the recording does not cover the note's onset with enough sound either side")
     before = power_spectrum(samples[k - n:k])[band]
-    after = np.max([power_spectrum(samples[k + i * n:k + (i + 1) * n])[band] for i in range(AFTER_SPANS)], axis=0)
+    after = power_spectrum(samples[k:k + n])[band]
     return NewSound(np.maximum(after - before, 0.0), before)
 
 
@@ -136,6 +134,10 @@ class BarSounds:
     """Bars x band bins, each row summing to 1."""
     learned: tuple[bool, ...]
     """Which bars were learned from their own strike (the others borrowed a neighbour's, shifted)."""
+    fundamentals: np.ndarray
+    """Bars x band bins: each bar's fundamental band (`band_masks`)."""
+    flanks: np.ndarray
+    """Bars x band bins: either side of it, between it and its neighbours' bands."""
     loudness: tuple[float, ...] = ()
     """Each bar's new power in its learning strike: how loud a stroke of it is to this ear (a high bar's
     may be 15 dB above a low one's at the same speed), so that bars are compared by how hard they were
@@ -146,15 +148,11 @@ class BarSounds:
 
     def split(self, sound: NewSound) -> np.ndarray:
         """Each bar's share of the new power (same units as the spectra's input)."""
-        return self.split_spectrum(sound.added)
+        return nonnegative_fit(self.spectra, sound.added)
 
     def strength(self, shares: np.ndarray) -> np.ndarray:
         """Shares of new power as shares of each bar's learning strike (1: struck as hard as then)."""
         return shares / np.asarray(self.loudness) if self.loudness else shares
-
-    def split_spectrum(self, spectrum: np.ndarray) -> np.ndarray:
-        """Each bar's share of a power spectrum over the band (a stroke's, or what rang before it)."""
-        return nonnegative_fit(self.spectra, spectrum)
 
     def describe(self) -> str:
         missing = [i for i, ok in enumerate(self.learned) if not ok]
@@ -162,31 +160,20 @@ class BarSounds:
                 f"bars {', '.join(str(i) for i in missing)} borrowed a neighbour's sound")
 
 
-def fundamental_bins(instrument: Instrument, sample_rate: int, band: np.ndarray) -> list[np.ndarray]:
-    """Each bar's fundamental band over the analysis band's bins (a mask per bar)."""
+def band_masks(instrument: Instrument, sample_rate: int, band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bars x band bins: each bar's fundamental band, and its flanks between that band and its neighbours'."""
     freqs = np.fft.rfftfreq(FFT_SIZE, 1.0 / sample_rate)[band]
-    return [np.abs(freqs / b.frequency - 1.0) <= FUNDAMENTAL_BAND for b in instrument.bars]
+    off = np.abs(freqs[None, :] / np.array([b.frequency for b in instrument.bars])[:, None] - 1.0)
+    return off <= FUNDAMENTAL_BAND, (off > FLANK[0]) & (off <= FLANK[1])
 
 
-def flank_bins(instrument: Instrument, sample_rate: int, band: np.ndarray) -> list[np.ndarray]:
-    """Each bar's fundamental's flanks, between its band and its neighbours' (a mask per bar)."""
-    freqs = np.fft.rfftfreq(FFT_SIZE, 1.0 / sample_rate)[band]
-    return [(np.abs(freqs / b.frequency - 1.0) > FLANK[0]) & (np.abs(freqs / b.frequency - 1.0) <= FLANK[1])
-            for b in instrument.bars]
-
-
-def fundamental_energies(sound: NewSound, instrument: Instrument, sample_rate: int, band: np.ndarray) -> np.ndarray:
-    """The new energy in each bar's fundamental band."""
-    return np.array([float(sound.added[bins].sum()) for bins in fundamental_bins(instrument, sample_rate, band)])
-
-
-def hit_its_bar(sound: NewSound, bar: int, instrument: Instrument, sample_rate: int, band: np.ndarray) -> bool:
+def hit_its_bar(sound: NewSound, bar: int, fundamentals: np.ndarray) -> bool:
     """Whether a learning strike of `bar` hit that bar alone: its fundamental band holds the most new energy
-    of all the bars' fundamentals, no other holds nearly as much, and it stands out of the room's noise."""
-    energy = fundamental_energies(sound, instrument, sample_rate, band)
+    of all the bars' fundamentals (`fundamentals`: `band_masks`), no other holds nearly as much, and it
+    stands out of the room's noise."""
+    energy = fundamentals @ sound.added
     order = np.argsort(-energy)
-    in_band = int(fundamental_bins(instrument, sample_rate, band)[bar].sum())
-    noise_in_band = float(np.median(sound.before)) * max(in_band, 1)
+    noise_in_band = float(np.median(sound.before)) * max(int(fundamentals[bar].sum()), 1)
     return bool(order[0] == bar and energy[order[1]] < SECOND_FUNDAMENTAL * energy[bar]
                 and energy[bar] > 10.0 * noise_in_band)
 
@@ -197,6 +184,7 @@ def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrume
     of the bars `known` learned already. The last strike of a bar that passed the check is kept; bars
     without one borrow from the nearest that has."""
     band = analysis_band(instrument, sample_rate)
+    fundamentals, flanks = band_masks(instrument, sample_rate, band)
     spectra: dict[int, np.ndarray] = {}
     power: dict[int, float] = {}
     if known is not None:
@@ -206,7 +194,7 @@ def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrume
                 power[i] = known.loudness[i] if known.loudness else 1.0
     for samples, start, index in strikes:
         sound = new_sound_spectrum(samples, sample_rate, start, band)
-        if hit_its_bar(sound, index, instrument, sample_rate, band) and sound.added.sum() > 0:
+        if hit_its_bar(sound, index, fundamentals) and sound.added.sum() > 0:
             spectra[index] = sound.added / sound.added.sum()
             power[index] = float(sound.added.sum())
     if not spectra:
@@ -223,8 +211,8 @@ def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrume
         shifted = np.interp(freqs * ratio, freqs, spectra[near], left=0.0, right=0.0)
         rows.append(shifted / max(float(shifted.sum()), 1e-30))
     learned = tuple(b.index in spectra for b in instrument.bars)
-    return BarSounds(sample_rate, band, np.array(rows), learned, tuple(loudness))
+    return BarSounds(sample_rate, band, np.array(rows), learned, fundamentals, flanks, tuple(loudness))
 
 
-__all__ = ["AFTER_SPANS", "SPAN", "BarSounds", "NewSound", "analysis_band", "flank_bins", "fundamental_bins",
-           "fundamental_energies", "hit_its_bar", "learn", "new_sound_spectrum", "nonnegative_fit", "power_spectrum"]
+__all__ = ["SPAN", "BarSounds", "NewSound", "analysis_band", "band_masks", "hit_its_bar", "learn",
+           "new_sound_spectrum", "nonnegative_fit", "power_spectrum"]

@@ -25,13 +25,10 @@ import numpy as np
 
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.music.bar_sounds import (
-    AFTER_SPANS,
     FFT_SIZE,
     SPAN,
     BarSounds,
     NewSound,
-    flank_bins,
-    fundamental_bins,
     learn,
     new_sound_spectrum,
 )
@@ -92,7 +89,7 @@ class ListeningConfig:
     @property
     def listen_after(self) -> float:
         """How long after the onset the recording must go on for a verdict."""
-        return max(AFTER_SPANS * SPAN - self.early, self.late + self.sustain_gap + self.sustain_length) + 0.01
+        return max(SPAN - self.early, self.late + self.sustain_gap + self.sustain_length) + 0.01
 
 
 DEFAULT_LISTENING = ListeningConfig()
@@ -124,7 +121,7 @@ def check_note(samples: np.ndarray, sample_rate: int, onset: float, expected: tu
     gain_db = float(db.max())
     strength = sounds.strength(shares)
     heard = [int(i) for i in np.argsort(-strength) if db[i] >= config.min_gain_db
-             and (i in expected or _rang_itself(sound, int(i), shares[i], sounds, instrument, config))]
+             and (i in expected or _rang_itself(sound, int(i), shares[i], sounds, config))]
     if not heard:
         return NoteCheck(Heard.MISSED, expected, (), gain_db)
     loud = [i for i in heard if strength[i] >= config.second_ratio * strength[heard[0]]]
@@ -157,15 +154,12 @@ class Stroke:
     """The later of the two."""
 
 
-def _rang_itself(sound: NewSound, bar: int, share: float, sounds: BarSounds, instrument: Instrument,
-                 config: ListeningConfig) -> bool:
+def _rang_itself(sound: NewSound, bar: int, share: float, sounds: BarSounds, config: ListeningConfig) -> bool:
     """Whether the new sound has `bar`'s own fundamental in it: its band holds a good part of what the
     bar's signature puts there for its share, as a narrow peak above the flanks either side. A share the
     split gives a bar for overtones it has in common with the one struck, or for the broad splash of a
     stroke's attack, has no such peak."""
-    rate = sounds.sample_rate
-    own = fundamental_bins(instrument, rate, sounds.band)[bar]
-    flanks = flank_bins(instrument, rate, sounds.band)[bar]
+    own, flanks = sounds.fundamentals[bar], sounds.flanks[bar]
     energy = float(sound.added[own].sum())
     density = energy / max(int(own.sum()), 1)
     beside = float(sound.added[flanks].sum()) / max(int(flanks.sum()), 1)
