@@ -94,8 +94,10 @@ class VisualServo:
         estimate = arm.estimate
         last = arm.last_q.get(bar)
         if arm.measured is not None and bar == self.points[side]:
-            # Servoing: from where the head was just seen, the smallest joint change that closes the error
-            # (through the arm's Jacobian, as IBVS does), so the posture stays where the arm was seen.
+            # Servoing: from where the head was just seen, the smallest change of the command that closes
+            # the error (through the arm's Jacobian, as IBVS does), so the posture stays where the arm was
+            # seen. From the command, not the angles read: those sit a sag short of it, which the next
+            # command would leave out again.
             q_seen, head_seen = arm.measured
             q = local_step(estimate, q_seen, head_seen, hover)
             arm.last_q[bar] = q
@@ -170,8 +172,11 @@ class VisualServo:
         command (at a stop the estimate does not know of yet: a calibration offset moves it), and what the
         look saw belongs to the angles the arm really holds; without them the commands are taken as held."""
         for side, command in step.commands.items():
+            arm = self.arms[side]
             held = np.asarray(joints[side], float).copy() if joints and side in joints else command.q.copy()
-            self._take_in(self.arms[side], step, command, T_torso_camera, sightings.get(side), held)
+            if joints and side in joints:
+                arm.estimate = replace(arm.estimate, sag=arm.estimate.sag.with_look(command.q, held))
+            self._take_in(arm, step, command, T_torso_camera, sightings.get(side), held)
         if step.head_yaw == 0.0:
             self._camera0 = T_torso_camera.copy()
         self._check_grip()
@@ -193,7 +198,7 @@ class VisualServo:
             if servoing and not (sighting is not None and sighting.found):
                 self._missed(arm, sighting)
         else:
-            self._learn(arm, obs, command, T_torso_camera, sighting, held, servoing)
+            self._learn(arm, obs, command, T_torso_camera, sighting, servoing)
         if servoing and arm.status is None and arm.iterations >= self.config.max_iterations:
             self._give_up(arm)
 
@@ -213,7 +218,7 @@ class VisualServo:
         arm.rejects = 0
         arm.restarts += 1
         arm.measured = None
-        arm.estimate = ArmEstimate(arm.side)
+        arm.estimate = ArmEstimate(arm.side, sag=arm.estimate.sag)
         arm.last_q.clear()
         if arm.status is not ArmStatus.NOT_SEEN:
             arm.status = None  # servo again over the E bar from the new estimate
@@ -238,13 +243,13 @@ class VisualServo:
             arm.message = ServoMessage("not_seen", arm.side)
 
     def _learn(self, arm: ArmState, obs: Observation, command: ArmCommand, T_torso_camera: np.ndarray,
-               sighting: HeadSighting | None, held: np.ndarray, servoing: bool) -> None:
+               sighting: HeadSighting | None, servoing: bool) -> None:
         """Fit a look that found the head; at the servo point, converged once it is seen where wanted."""
         cfg = self.config
         arm.rejects = 0
         arm.lost = 0
         if servoing and sighting is not None and sighting.position_torso is not None:
-            arm.measured = (held, sighting.position_torso.copy())
+            arm.measured = (command.q.copy(), sighting.position_torso.copy())
         estimate = replace(arm.estimate, observations=(*arm.estimate.observations, obs))
         arm.estimate = fit(estimate, self.calibration, cfg)
         if servoing and len(arm.estimate.observations) > 1:
@@ -351,7 +356,7 @@ class VisualServo:
             if arm.status is ArmStatus.NOT_SEEN or not arm.seen:
                 continue
             q = arm.estimate.observations[0].q
-            offset = arm.estimate.head(q) - arm_model(side).head(q)
+            offset = arm.estimate.held_head(q) - arm_model(side).head(q)
             if float(np.linalg.norm(offset)) > self.config.regrip_offset:
                 pose = arm_model(side).pose(q)
                 along = float(offset @ pose.stick) * MM_PER_M
