@@ -55,12 +55,16 @@ class JointSag:
     @cached_property
     def sags(self) -> np.ndarray:
         """Each look's held-minus-commanded angles, NaN where the joint was held back rather than sagging:
-        too far from its command, or at the angle another look held it at though commanded elsewhere."""
+        too far from its command, or at the angle another look near its command held it at though
+        commanded elsewhere."""
         sag = self.held - self.commands
+        near = np.abs(sag) <= MAX_SAG
         moved = np.abs(self.commands[:, None, :] - self.commands[None, :, :])
         still = np.abs(self.held[:, None, :] - self.held[None, :, :])
-        stopped = np.any((moved >= MOVED) & (still < FOLLOWS * moved), axis=1)
-        return np.where((np.abs(sag) > MAX_SAG) | stopped, np.nan, sag)
+        # (Pairs of looks near their commands only: one far from its command is left out anyway, and the
+        # other may be free, just sagging to where the first was stopped.)
+        stopped = np.any((moved >= MOVED) & (still < FOLLOWS * moved) & near[None, :, :], axis=1)
+        return np.where(near & ~stopped, sag, np.nan)
 
     def at(self, command: np.ndarray) -> np.ndarray:
         """How far the joints will sit from `command` (rad): each joint's sag in the looks, weighted by how
