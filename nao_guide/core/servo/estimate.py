@@ -2,9 +2,8 @@
 
 Per arm, `ArmEstimate`: an offset for each of the five joints (calibration the encoders do not show) and
 where the beater head really sits in the hand (a 3-D offset in the hand frame: a beater gripped too far
-out, turned or tilted). The head of the real arm whose encoders read `q` is then at
-`pose(q + joint_offsets).head + R_hand(q + joint_offsets) @ head_offset` (`held_head`); the arm commanded
-`q` holds `q + sag(q)` (`sag.py`: a loaded joint sits short of its command), so its head is at `head(q)`.
+out, turned or tilted). The head of the real arm commanded with `q` is then at
+`pose(q + joint_offsets).head + R_hand(q + joint_offsets) @ head_offset`.
 
 `fit` is Gauss-Newton on all observations so far, in image space: residuals `s_seen - s(theta)` whitened by
 their covariance (pixel noise plus the motors' unrepeatability seen through the camera), with Jacobian
@@ -23,7 +22,6 @@ from nao_guide.core.frames import apply, inverse
 from nao_guide.core.kinematics import Correction, arm_model
 from nao_guide.core.nao_model import Side
 from nao_guide.core.servo.config import DEFAULT_SERVO, ServoConfig, ServoPhase
-from nao_guide.core.servo.sag import JointSag
 from nao_guide.core.vision.beater import HeadSighting, feature_jacobian, sphere_features
 from nao_guide.core.vision.calibration import Calibration
 
@@ -73,14 +71,12 @@ class Observation:
 
 @dataclass(frozen=True)
 class ArmEstimate:
-    """Joint offsets and the head's offset in the hand, with their covariance and the looks behind them;
-    and how far the joints sit from their commands (kept when a re-servo starts the looks afresh)."""
+    """Joint offsets and the head's offset in the hand, with their covariance and the looks behind them."""
 
     side: Side
     theta: np.ndarray = field(default_factory=lambda: np.zeros(N_PARAMS))
     covariance: np.ndarray | None = None
     observations: tuple[Observation, ...] = ()
-    sag: JointSag = field(default_factory=JointSag)
 
     @property
     def joint_offsets(self) -> np.ndarray:
@@ -92,29 +88,19 @@ class ArmEstimate:
         y along the stick, outward from the hand)."""
         return self.theta[N_JOINTS:]
 
-    def held_head(self, q: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
-        """Where the real head is (torso frame) while the encoders read `q`."""
+    def head(self, q: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
+        """Where the real head is (torso frame) for the command `q`."""
         t = self.theta if theta is None else theta
         pose = arm_model(self.side).pose(np.asarray(q, float) + t[:N_JOINTS])
         return pose.head + hand_rotation(pose.forearm, pose.stick) @ t[N_JOINTS:]
 
-    def head(self, q: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
-        """Where the real head is (torso frame) for the command `q`."""
-        q = np.asarray(q, float)
-        return self.held_head(q + self.sag.at(q) if len(self.sag) else q, theta)
-
-    def command_offsets(self, q: np.ndarray) -> np.ndarray:
-        """Model angles minus command near the command `q`: the joint offsets and the joints' sag there."""
-        return self.joint_offsets + self.sag.at(q)
-
     def correction(self, q: np.ndarray, lower_by: float = 0.0) -> Correction:
-        """The `Correction` IK and the strike apply near the command `q`: the joint offsets with the sag
-        there, and the head's offset turned into the torso frame (minus `lower_by` metres of height: see
-        PlayConfig)."""
-        offsets = self.command_offsets(q)
-        pose = arm_model(self.side).pose(np.asarray(q, float) + offsets)
+        """The `Correction` IK and the strike apply near the posture `q`: the joint offsets, and the head's
+        offset turned into the torso frame there (minus `lower_by` metres of height: see PlayConfig)."""
+        model_q = np.asarray(q, float) + self.joint_offsets
+        pose = arm_model(self.side).pose(model_q)
         offset = hand_rotation(pose.forearm, pose.stick) @ self.head_offset
-        return Correction(offsets, offset + np.array([0.0, 0.0, lower_by]))
+        return Correction(self.joint_offsets.copy(), offset + np.array([0.0, 0.0, lower_by]))
 
     def describe(self) -> str:
         d = self.head_offset * MM_PER_M
@@ -127,7 +113,7 @@ def feature_model(estimate: ArmEstimate, obs: Observation, theta: np.ndarray, ca
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Predicted features and their Jacobian (u, v, rho: 3 x N_PARAMS) for one observation."""
     T_cam_torso = inverse(obs.T_torso_camera)
-    head = estimate.held_head(obs.q, theta)
+    head = estimate.head(obs.q, theta)
     p = apply(T_cam_torso, head)
     s = sphere_features(p, calibration)
     L = feature_jacobian(p, calibration) @ T_cam_torso[:3, :3]
@@ -135,7 +121,7 @@ def feature_model(estimate: ArmEstimate, obs: Observation, theta: np.ndarray, ca
     for i in range(N_PARAMS):
         t = theta.copy()
         t[i] += JACOBIAN_STEP
-        J[:, i] = (estimate.held_head(obs.q, t) - head) / JACOBIAN_STEP
+        J[:, i] = (estimate.head(obs.q, t) - head) / JACOBIAN_STEP
     return s, L @ J
 
 
@@ -143,7 +129,7 @@ def whitener(obs: Observation, estimate: ArmEstimate, theta: np.ndarray, calibra
              config: ServoConfig) -> np.ndarray:
     """Inverse Cholesky factor of a look's feature covariance: image noise plus the motors' scatter."""
     T_cam_torso = inverse(obs.T_torso_camera)
-    p = apply(T_cam_torso, estimate.held_head(obs.q, theta))
+    p = apply(T_cam_torso, estimate.head(obs.q, theta))
     L = feature_jacobian(p, calibration) @ T_cam_torso[:3, :3]
     k = obs.noise_scale ** 2
     cov = config.motor_sigma ** 2 * (L @ L.T) + k * np.diag([config.pixel_sigma ** 2, config.pixel_sigma ** 2,

@@ -70,11 +70,8 @@ def corrected_solution(estimate: ArmEstimate, target: np.ndarray, table: ReachTa
     Raises `Unreachable` when the corrected head cannot get there within the joints' limits."""
     side = estimate.side
     goal = np.asarray(target, float) - np.array([0.0, 0.0, lower_by])
-    if seed is not None:
-        q0 = np.asarray(seed, float)
-    else:
-        posture = reference_posture(side, target, table)
-        q0 = posture - estimate.command_offsets(posture - estimate.joint_offsets)
+    q0 = (np.asarray(seed, float) if seed is not None
+          else reference_posture(side, target, table) - estimate.joint_offsets)
     q = step_toward(estimate, q0, goal, iterations=CORRECTION_STEPS)
     error = float(np.linalg.norm(estimate.head(q) - goal))
     if error > REACHED:  # a joint at its limit: let IK find another posture (as the uncorrected one would)

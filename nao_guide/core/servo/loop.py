@@ -96,8 +96,10 @@ class VisualServo:
         if arm.measured is not None and bar == self.points[side]:
             # Servoing: from where the head was just seen, the smallest change of the command that closes
             # the error (through the arm's Jacobian, as IBVS does), so the posture stays where the arm was
-            # seen. From the command, not the angles read: those sit a sag short of it, which the next
-            # command would leave out again.
+            # seen. From the command, not the angles read: a loaded joint sits a little short of its
+            # command (a position servo of finite stiffness; the encoders see it), and a command rebased on
+            # the angles read leaves that sag out again at every look (measured in the lab world: 8 looks
+            # and still 3 to 5 mm off; from the command, 2 or 3).
             q_seen, head_seen = arm.measured
             q = local_step(estimate, q_seen, head_seen, hover)
             arm.last_q[bar] = q
@@ -172,11 +174,8 @@ class VisualServo:
         command (at a stop the estimate does not know of yet: a calibration offset moves it), and what the
         look saw belongs to the angles the arm really holds; without them the commands are taken as held."""
         for side, command in step.commands.items():
-            arm = self.arms[side]
             held = np.asarray(joints[side], float).copy() if joints and side in joints else command.q.copy()
-            if joints and side in joints:
-                arm.estimate = replace(arm.estimate, sag=arm.estimate.sag.with_look(command.q, held))
-            self._take_in(arm, step, command, T_torso_camera, sightings.get(side), held)
+            self._take_in(self.arms[side], step, command, T_torso_camera, sightings.get(side), held)
         if step.head_yaw == 0.0:
             self._camera0 = T_torso_camera.copy()
         self._check_grip()
@@ -218,7 +217,7 @@ class VisualServo:
         arm.rejects = 0
         arm.restarts += 1
         arm.measured = None
-        arm.estimate = ArmEstimate(arm.side, sag=arm.estimate.sag)
+        arm.estimate = ArmEstimate(arm.side)
         arm.last_q.clear()
         if arm.status is not ArmStatus.NOT_SEEN:
             arm.status = None  # servo again over the E bar from the new estimate
@@ -356,7 +355,7 @@ class VisualServo:
             if arm.status is ArmStatus.NOT_SEEN or not arm.seen:
                 continue
             q = arm.estimate.observations[0].q
-            offset = arm.estimate.held_head(q) - arm_model(side).head(q)
+            offset = arm.estimate.head(q) - arm_model(side).head(q)
             if float(np.linalg.norm(offset)) > self.config.regrip_offset:
                 pose = arm_model(side).pose(q)
                 along = float(offset @ pose.stick) * MM_PER_M

@@ -100,8 +100,8 @@ class ThesisEstimate(ArmEstimate):
     def torso_offset(self) -> np.ndarray:
         return -self.sideways * SIDEWAYS
 
-    def held_head(self, q: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
-        return super().held_head(q, theta) + self.torso_offset
+    def head(self, q: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
+        return super().head(q, theta) + self.torso_offset
 
     def correction(self, q: np.ndarray, lower_by: float = 0.0) -> Correction:
         return Correction(self.joint_offsets.copy(), self.torso_offset + np.array([0.0, 0.0, lower_by]))
