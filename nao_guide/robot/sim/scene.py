@@ -34,6 +34,11 @@ N_LIGHTS = 4
 LAMP_NUMQUADS = 8
 """MuJoCo lights per vertex, and a box face is numquads x numquads quads (4 by default): a spot lamp's
 hot spot and a polished bar's highlight need finer faces than even light does."""
+SPHERE_SLICES = 64
+SPHERE_STACKS = 48
+"""MuJoCo draws a sphere as a polyhedron (28 slices by 16 stacks by default) whose outline falls inside the
+sphere's by 0.4 to 0.6 % on average: a beater head looked 2 to 3 mm farther than it was. No real ball does
+that; at 64 by 48 the outline is within 0.1 %."""
 SHADOW_SIZE = 4096
 """Shadow map texels a side for a far (directional) lamp."""
 LAMP_SHADOW_SIZE = 2048
@@ -157,7 +162,7 @@ def _header(fine_faces: bool = False, local_lamp: bool = False) -> str:
 <option timestep="{TIMESTEP}" integrator="implicitfast" cone="elliptic" noslip_iterations="0"/>
 <visual>
   <global offwidth="{w}" offheight="{h}"/>
-  <quality shadowsize="{shadow}" offsamples="4"{quads}/>
+  <quality shadowsize="{shadow}" offsamples="4" numslices="{SPHERE_SLICES}" numstacks="{SPHERE_STACKS}"{quads}/>
   <headlight ambient="0.3 0.3 0.3" diffuse="0 0 0" specular="0 0 0"/>
   <map znear="0.005" zfar="20"/>
 </visual>"""
