@@ -44,12 +44,13 @@ class StrikeConfig:
     """Share of WristYaw's top speed the command may use."""
     min_segment: float = 0.02
     """Shortest downstroke, lift and rebound."""
-    contact_hold: float = 0.025
+    contact_hold: float = 0.02
     """The command stays at the bottom this long after the expected contact, then rebounds: a lab arm lags
     its servo model (softer, warmer, recoiling from the flick), and a command that rebounds sooner lifts a
     head that was still on its way. Measured in the lab world (bench trial 0, hover raised 0 / 2 / 4 mm, 27
     notes each): 26 / 17 / 10 right with 10 ms, 27 / 24 / 11 with 25 ms, 27 / 24 / 15 with 40 ms, 27 / 25 /
-    16 with 70 ms; each 15 ms costs tempo in a fast run of notes, and a head left too long on a bar damps it."""
+    16 with 70 ms. Each 10 ms makes a strike that much longer (20 ms keeps every shipped song playable at
+    1.2 times its tempo), and a head left too long on a bar damps it."""
     key_interval: float = 0.005
     """Time between trajectory keys: dense enough that the robot's interpolation does not matter."""
     max_flick_tilt: float = math.radians(40.0)
