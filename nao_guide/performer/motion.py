@@ -87,7 +87,11 @@ class Motion:
             names.append("HeadYaw")
         for side, goal in goals.items():
             arm = arm_joint_names(side)
-            move = plan_bar_move(side, heads[side], self.robot.joint_positions(arm), goal, bars, normal, config)
+            # From the command, not the angles read: a loaded arm sits a sag below its command (most of a
+            # degree at the shoulder), and a move planned from the angles read predicted its path that much
+            # high and dipped the head by as much on its way (lab trial 5: dragged over two bars).
+            move = plan_bar_move(side, heads[side], self.robot.commanded_positions(arm), goal, bars, normal,
+                                 config)
             end = max(end, self.start(arm, move.times, move.angles))
             names.extend(arm)
         self.wait_until(end)

@@ -37,6 +37,11 @@ class ServoConfig:
     """Bars of the other half each arm may play (and is surveyed over). None by default: an arm reaching
     past the middle swings its stick low over the other half's bars (measured: it touched a second bar),
     and with each arm on its own half every shipped song still plays at its written tempo."""
+    survey_height: float = 0.010
+    """Survey looks are from this much above the hover point (ShoulderPitch turned, as the first look): the
+    estimate has not seen the arm at those bars yet (off there by up to 5 mm), and a head moved low between
+    bars it has not been seen over brushed them (bench play lab trial 5: 27 stray contacts in the survey's
+    moves at the hover height). What the look sees belongs to the posture it was taken in either way."""
     survey_margin_px: float = 24.0
     """A survey bar is looked at with the head straight only if the head, hovering there, is this far
     inside the image all round (about 10 mm: an uncorrected head is off by as much, and a head cut by the

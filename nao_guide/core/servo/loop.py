@@ -309,7 +309,7 @@ class VisualServo:
                 if alone and commands:
                     break  # a look with the head turned toward this arm comes on its own, next
                 arm.survey.pop(0)
-                found = self._command(side, bar)
+                found = self._command(side, bar, self.config.survey_height)
                 if found is not None:
                     commands[side] = found
                     turn_for = side if alone else None
