@@ -36,9 +36,10 @@ LAMP_NUMQUADS = 8
 hot spot and a polished bar's highlight need finer faces than even light does."""
 SPHERE_SLICES = 64
 SPHERE_STACKS = 48
-"""MuJoCo draws a sphere as a polyhedron (28 slices by 16 stacks by default) whose outline falls inside the
-sphere's by 0.4 to 0.6 % on average: a beater head looked 2 to 3 mm farther than it was. No real ball does
-that; at 64 by 48 the outline is within 0.1 %."""
+"""MuJoCo draws a sphere (and a capsule's ends) as a polyhedron, 28 slices by 16 stacks by default, whose
+outline falls some 0.4 % inside the sphere's: the servo saw a beater head about 1 mm farther than it was
+(measured against the truth in the lab, 2.5 mm before, 1.5 after). No real ball does that; at 64 by 48 the
+outline is within about 0.1 % (the polygon's sagitta)."""
 SHADOW_SIZE = 4096
 """Shadow map texels a side for a far (directional) lamp."""
 LAMP_SHADOW_SIZE = 2048
