@@ -1,0 +1,63 @@
+"""Moves over the bars are planned from the arm's command, not from the angles its encoders read."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from nao_guide.core.instrument import load_instrument
+from nao_guide.core.kinematics import arm_model, bar_targets
+from nao_guide.core.kinematics.bar_move import BarSurface, plan_bar_move
+from nao_guide.core.nao_model import Side
+from nao_guide.core.placement import ACCEPTED
+from nao_guide.performer import DEFAULT_PLAY
+from nao_guide.performer.motion import Motion
+
+SAG = np.radians([0.9, -0.4, 0.1, 0.4, 0.2])
+"""How far the fake arm sits from its command (a loaded NAO arm: most of a degree at the shoulder)."""
+
+
+class SaggingArm:
+    """Just enough of a robot: commands are kept, the encoders read them plus a sag, time jumps."""
+
+    def __init__(self, command: np.ndarray) -> None:
+        self.command = np.asarray(command, float)
+        self.now = 0.0
+        self.sent: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def joint_positions(self, names: tuple[str, ...]) -> np.ndarray:
+        return self.command + SAG
+
+    def commanded_positions(self, names: tuple[str, ...]) -> np.ndarray:
+        return self.command.copy()
+
+    def start_trajectory(self, names: tuple[str, ...], times: np.ndarray, angles: np.ndarray) -> float:
+        self.sent.append((np.asarray(times).copy(), np.asarray(angles).copy()))
+        return self.now + float(times[-1])
+
+    def time(self) -> float:
+        return self.now
+
+    def wait_until(self, t: float) -> None:
+        self.now = t
+
+
+def test_a_move_over_the_bars_is_planned_from_the_command() -> None:
+    instrument = load_instrument()
+    T = ACCEPTED.nominal_pose()
+    targets = bar_targets(T, instrument)
+    start, goal = targets[1].q(Side.LEFT), targets[4].q(Side.LEFT)
+    robot = SaggingArm(start)
+    bars = [BarSurface(targets[b.index].surface, T[:3, 2].copy(), T[:3, 0].copy(), 0.5 * b.width)
+            for b in instrument.bars]
+    head = arm_model(Side.LEFT).head
+    Motion(robot, DEFAULT_PLAY, lambda: None).travel({Side.LEFT: goal}, {Side.LEFT: head}, 0.3, 0.3, bars, T[:3, 2])
+    (times, angles), = robot.sent
+    config = replace(DEFAULT_PLAY.moves, speed_fraction=0.3, shortest=0.3)
+    from_command = plan_bar_move(Side.LEFT, head, start, goal, bars, T[:3, 2], config)
+    from_encoders = plan_bar_move(Side.LEFT, head, start + SAG, goal, bars, T[:3, 2], config)
+    np.testing.assert_allclose(times, from_command.times)
+    np.testing.assert_allclose(angles, from_command.angles)
+    assert float(np.max(np.abs(from_encoders.angles[0] - angles[0]))) > math.radians(0.1)
