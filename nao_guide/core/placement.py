@@ -30,6 +30,8 @@ class RegionMargin:
 
 
 NEAR_MARGIN = RegionMargin()
+EXACT = RegionMargin(0.0, 0.0)
+"""The region itself."""
 
 
 @dataclass(frozen=True)
@@ -53,19 +55,15 @@ class AcceptedRegion:
         return instrument_pose(self.nominal_x, 0.0, self.nominal_height, 0.0)
 
     def contains(self, T_torso_instrument: np.ndarray) -> bool:
-        x, y, z = T_torso_instrument[:3, 3]
-        return bool(
-            self.x_min <= x <= self.x_max
-            and abs(y) <= self.y_tolerance
-            and abs(planar_yaw(T_torso_instrument)) <= self.yaw_tolerance
-            and abs(z - self.nominal_height) <= self.height_tolerance
-        )
+        return self._within(T_torso_instrument, EXACT)
 
     def near(self, T_torso_instrument: np.ndarray, margin: RegionMargin | None = None) -> bool:
         """Whether a pose is in the region grown by `margin` on every side (default NEAR_MARGIN): a pose seen
         just outside may be inside (the camera's pose on the head is only known to a few millimetres), and
         the robot plays there if every bar is within reach (the caller checks that)."""
-        m = margin or NEAR_MARGIN
+        return self._within(T_torso_instrument, NEAR_MARGIN if margin is None else margin)
+
+    def _within(self, T_torso_instrument: np.ndarray, m: RegionMargin) -> bool:
         x, y, z = T_torso_instrument[:3, 3]
         return bool(
             self.x_min - m.distance <= x <= self.x_max + m.distance
