@@ -26,9 +26,9 @@ STRETCHED = np.array([0.0, 0.1, -1.57, -0.035, 0.0])
 FOLDED = np.array([0.0, 0.1, -1.57, -1.54, 0.0])
 """The same upper arm with the forearm folded back to the shoulder."""
 SERVOS = Body(gravity=True, full_torque_error_deg=3.0, torque_limits=True)
-DEFAULT_XML_SHA256 = "7d46b9c1f9bf564a91f9c17cc1a2bd50e47e2687e3808c35c01e1f42b9da7275"
-"""The default scene's MJCF before [robot.body] existed (issue 12), with spheres drawn finer since (a
-visual setting only): the ideal body must build exactly it."""
+DEFAULT_XML_SHA256 = "b32f8819ba04613e6de8cad63f3d84c77cf25bd01f109c440cd7c28f43abc034"
+"""The default scene's MJCF before [robot.body] existed (issue 12), with the beater heads drawn as fine
+icospheres since (a visual geom only): the ideal body must build exactly it."""
 DEFAULT_STRIKES = [(1.421499999999899, "bar", 2, "left", 0.7441631353673486, 1.4414999999998968),
                    (3.281500000000263, "bar", 9, "right", 0.7441631353676692, 3.30150000000027)]
 """Hit events of two default strikes measured before [robot.body] existed."""

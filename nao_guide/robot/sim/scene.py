@@ -34,12 +34,12 @@ N_LIGHTS = 4
 LAMP_NUMQUADS = 8
 """MuJoCo lights per vertex, and a box face is numquads x numquads quads (4 by default): a spot lamp's
 hot spot and a polished bar's highlight need finer faces than even light does."""
-SPHERE_SLICES = 64
-SPHERE_STACKS = 48
-"""MuJoCo draws a sphere (and a capsule's ends) as a polyhedron, 28 slices by 16 stacks by default, whose
-outline falls some 0.4 % inside the sphere's: the servo saw a beater head about 1 mm farther than it was
-(measured against the truth in the lab, 2.5 mm before, 1.5 after). No real ball does that; at 64 by 48 the
-outline is within about 0.1 % (the polygon's sagitta)."""
+HEAD_LOOK_SUBDIVISION = 4
+"""MuJoCo draws a sphere as a polyhedron, 28 slices by 16 stacks by default, whose outline falls some 0.4 %
+inside the sphere's: the servo saw a beater head about 1 mm farther than it was (measured against the truth in
+the lab, 2.5 mm before, 1.5 after). No real ball does that. A beater head is therefore drawn as MuJoCo's
+icosphere subdivided 4 times (5120 faces, its faces within 0.1 % of the sphere) over an invisible collision
+sphere; finer slices for every sphere and capsule instead doubled the time a camera frame takes."""
 SHADOW_SIZE = 4096
 """Shadow map texels a side for a far (directional) lamp."""
 LAMP_SHADOW_SIZE = 2048
@@ -163,7 +163,7 @@ def _header(fine_faces: bool = False, local_lamp: bool = False) -> str:
 <option timestep="{TIMESTEP}" integrator="implicitfast" cone="elliptic" noslip_iterations="0"/>
 <visual>
   <global offwidth="{w}" offheight="{h}"/>
-  <quality shadowsize="{shadow}" offsamples="4" numslices="{SPHERE_SLICES}" numstacks="{SPHERE_STACKS}"{quads}/>
+  <quality shadowsize="{shadow}" offsamples="4"{quads}/>
   <headlight ambient="0.3 0.3 0.3" diffuse="0 0 0" specular="0 0 0"/>
   <map znear="0.005" zfar="20"/>
 </visual>"""
@@ -187,6 +187,8 @@ def _assets_xml(instrument: Instrument, clutter: list[ClutterItem], lighting: Li
              f'<material name="robot_dark" rgba="{ROBOT_DARK_RGBA}"/>',
              '<material name="beater_stick" rgba="0.80 0.62 0.40 1"/>',
              '<material name="beater_head" rgba="0.12 0.12 0.14 1" specular="0.1"/>',
+             f'<mesh name="beater_head" builtin="sphere" params="{HEAD_LOOK_SUBDIVISION}" '
+             f'scale="{nm.BEATER_HEAD_RADIUS} {nm.BEATER_HEAD_RADIUS} {nm.BEATER_HEAD_RADIUS}"/>',
              '<material name="grip_mark" rgba="1.0 0.85 0.0 1"/>']
     for bar in instrument.bars:
         lines.append(f'<texture name="bar{bar.index}" type="cube" file="bar{bar.index}.png" '
@@ -380,7 +382,9 @@ def _arm_xml(side: nm.Side, grip: Grip, body: bx.BodyBuild) -> str:
             <geom name="{p}GripMark" type="cylinder" fromto="{-GRIP_MARK_LENGTH / 2} 0 0 {GRIP_MARK_LENGTH / 2} 0 0"
                   size="{nm.BEATER_STICK_RADIUS * 1.15}" material="grip_mark" contype="0" conaffinity="0"/>
             <geom name="{p}BeaterHead" type="sphere" size="{nm.BEATER_HEAD_RADIUS}" pos="{head_x} 0 0"
-                  material="beater_head" contype="2" conaffinity="1" friction="0.6" solref="0.004 0.6"/>
+                  rgba="0 0 0 0" contype="2" conaffinity="1" friction="0.6" solref="0.004 0.6"/>
+            <geom name="{p}BeaterHeadLook" type="mesh" mesh="beater_head" pos="{head_x} 0 0"
+                  material="beater_head" contype="0" conaffinity="0"/>
             <site name="{p}BeaterHead" pos="{head_x} 0 0" size="0.002"/>
           </body>
         </body>

@@ -111,9 +111,11 @@ class Simulation:
         self.performance = Performance()
         self._held: dict[nm.Side, bool] = dict.fromkeys(nm.SIDES, True)
         self._hand_closed: dict[nm.Side, bool] = dict.fromkeys(nm.SIDES, True)
-        self._beater_geoms = {s: [m.geom(s.prefix + g).id for g in ("BeaterStick", "BeaterHead", "GripMark")]
+        self._beater_geoms = {s: [m.geom(s.prefix + g).id
+                                  for g in ("BeaterStick", "BeaterHead", "BeaterHeadLook", "GripMark")]
                               for s in nm.SIDES}
-        self._beater_style = {g: (int(m.geom_matid[g]), m.geom_contype[g], m.geom_conaffinity[g])
+        self._beater_style = {g: (int(m.geom_matid[g]), float(m.geom_rgba[g, 3]), m.geom_contype[g],
+                                  m.geom_conaffinity[g])
                               for gs in self._beater_geoms.values() for g in gs}
         self._head_touch_pending = False
         self.ended_moves: deque[tuple[float, float]] = deque(maxlen=ENDED_MOVES_KEPT)
@@ -269,9 +271,9 @@ class Simulation:
     def _set_beater_present(self, side: nm.Side, present: bool) -> None:
         m = self.model
         for g in self._beater_geoms[side]:
-            mat, ct, ca = self._beater_style[g]
+            mat, alpha, ct, ca = self._beater_style[g]
             m.geom_matid[g] = mat if present else -1
-            m.geom_rgba[g, 3] = 1.0 if present else 0.0
+            m.geom_rgba[g, 3] = alpha if present else 0.0
             m.geom_contype[g] = ct if present else 0
             m.geom_conaffinity[g] = ca if present else 0
         self._held[side] = present
