@@ -175,6 +175,26 @@ def test_a_head_that_is_never_seen_is_reported_not_seen(table, instrument) -> No
     assert steps[1].search_radius >= servo.config.search_radius
 
 
+def test_a_head_hidden_on_its_own_shadow_is_looked_for_higher_up(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """A head seen only well above the bars (low, it sits on its own shadow under a lamp) is found by
+    looking again from higher up after each miss, and the arm is servoed from there."""
+    T = ACCEPTED.nominal_pose()
+    servo = VisualServo(T, instrument, CALIBRATION, table)
+    bar = servo.points[Side.LEFT]
+    up = T[:3, 2]
+
+    def high_enough(side: Side, step: ServoStep) -> bool:
+        if side is not Side.LEFT or servo.arms[side].seen:
+            return True
+        height = (TRUE_ARMS[side].head(step.commands[side].q) - apply(T, instrument.hover_point(bar))) @ up
+        return bool(height > 0.045)
+
+    result, steps = run(servo, TRUE_ARMS, in_view=high_enough)
+    looks = [s.commands[Side.LEFT].wanted_head @ up for s in steps if Side.LEFT in s.commands and s.phase == "servo"]
+    assert looks[1] > looks[0] + 0.02  # the second look from higher up
+    assert result.reports[Side.LEFT].status is ArmStatus.OK, result.messages
+
+
 def test_a_head_beyond_the_image_edge_is_looked_for_with_the_head_turned(table, instrument) -> None:  # type: ignore[no-untyped-def]
     """A beater held far out puts its head beyond the image's left edge: after a miss the robot turns its
     head toward that arm, servos it there, and turns back for the other arm and the survey."""

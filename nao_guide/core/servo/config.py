@@ -30,6 +30,10 @@ class ServoConfig:
     approach_height: float = 0.030
     """The first look is from this much above the servo point: an uncorrected head can be off by as much
     (a beater turned in the hand), and must not land on the bars."""
+    unseen_retry_height: float = 0.025
+    """A head not seen yet is looked for again this much higher per miss: a head low over the bars sits on
+    its own shadow under a lamp (bench play lab trial 3, dark: a quarter of its edge clear at 5 mm over the
+    bar), and higher up the shadow falls away from it."""
     survey: int = 3
     """Further bars each arm is looked at once, spread over the bars it plays (farthest from those already
     seen first), so the correction is measured across its reach rather than extrapolated from one point."""

@@ -125,8 +125,9 @@ class VisualServo:
         out: dict[Side, ArmCommand] = {}
         for side in sides:
             arm = self.arms[side]
-            above = (self.config.approach_height if not arm.seen
-                     else self.config.retry_height * arm.lost)  # a look from elsewhere after a miss
+            cfg = self.config
+            above = (cfg.approach_height + cfg.unseen_retry_height * arm.misses if not arm.seen
+                     else cfg.retry_height * arm.lost)  # a look from elsewhere after a miss
             command = self._command(side, self.points[side], above)
             if command is None:
                 arm.status = ArmStatus.REGRIP
