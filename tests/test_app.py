@@ -19,7 +19,7 @@ from nao_guide.screens.help import HelpScreen
 from nao_guide.screens.placement import PlacementScreen
 from nao_guide.screens.play import PlayScreen
 from nao_guide.screens.welcome import WelcomeScreen
-from nao_guide.widgets.bars import BarKeys
+from nao_guide.widgets.bars import LIGHT_SECONDS, BarKeys
 from nao_guide.widgets.camera_view import CameraView
 
 SIZE = (100, 30)
@@ -73,7 +73,16 @@ def test_a_robot_that_cannot_be_reached_is_said_plainly(tmp_path: Path) -> None:
     asyncio.run(run())
 
 
-def test_the_whole_flow_placement_grip_play(tmp_path: Path) -> None:
+def test_the_whole_flow_placement_grip_play(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    lit: list[int] = []
+    light = BarKeys.light
+
+    def spy(self: BarKeys, index: int, seconds: float = LIGHT_SECONDS) -> None:
+        lit.append(index)
+        light(self, index, seconds)
+
+    monkeypatch.setattr(BarKeys, "light", spy)
+
     async def run() -> None:
         connector = FakeConnector()
         app = make_app(tmp_path, connector)
@@ -100,7 +109,9 @@ def test_the_whole_flow_placement_grip_play(tmp_path: Path) -> None:
             await wait_for(pilot, lambda: guide.played)
             await wait_for(pilot, lambda: app.screen.query_one(ProgressBar).percentage == 1.0)
             assert "That was Alle meine Entchen" in screen_text(app)
-            assert app.screen.query_one(BarKeys).lit()  # the last struck bar is still lit
+            song = app.library.load(guide.played[0])
+            assert lit == [e.bars[0] for e in song.events if e.pitches][:6]  # each strike lit its bar, in turn
+            # (whether the last one is still lit depends on how fast this machine is: its light lasts 0.35 s)
             assert connector.hands.continues == 3
 
     asyncio.run(run())
