@@ -156,3 +156,28 @@ def test_a_head_starting_low_gets_the_move_trying_every_candidate_would_give(nom
     assert move.clearance < DEFAULT_MOVE.clearance
     assert (move.lift, move.times.tolist(), move.clearance) == (each[best].lift, each[best].times.tolist(),
                                                                 each[best].clearance)
+
+
+def test_a_move_with_time_to_spare_is_calm_and_waits_for_the_strike_to_end(nominal) -> None:  # type: ignore[no-untyped-def]
+    """Where the music leaves room, the move to the next bar starts `after_strike` after the strike's end and
+    goes slower and lifted; where it does not, the fastest move, started as late as its slack allows."""
+    from nao_guide.performer.schedule import PlayTiming
+
+    T, targets = nominal
+    bars = surfaces(T, targets, 0, len(targets) - 1)
+    contact = {(s, t.index): t.strike(s).contact_time for t in targets for s in t.sides}
+    timing = PlayTiming(targets, contact, {s: head(s) for s in Side}, bars, DEFAULT_MOVE)
+    fast = timing.move(Side.LEFT, 3, 4)
+    calm = timing.move(Side.LEFT, 3, 4, calm=True)
+    assert calm.times[-1] >= DEFAULT_MOVE.calm_shortest > 2 * fast.times[-1] and calm.lift >= DEFAULT_MOVE.calm_lift
+    assert calm.clearance > fast.clearance
+
+    wait, move = timing.move_in(Side.LEFT, 3, 4, room=1.0)
+    assert move is calm and wait == DEFAULT_MOVE.after_strike
+    wait, move = timing.move_in(Side.LEFT, 3, 4, room=calm.arrival + 0.03)
+    assert move is calm and wait == pytest.approx(0.03)
+    room = (fast.arrival + calm.arrival) / 2
+    wait, move = timing.move_in(Side.LEFT, 3, 4, room=room)
+    assert move is fast and wait == pytest.approx(min(DEFAULT_MOVE.after_strike, room - fast.arrival))
+    wait, move = timing.move_in(Side.LEFT, 3, 4, room=fast.arrival / 2)  # too fast a passage: at once
+    assert move is fast and wait == 0.0

@@ -56,7 +56,9 @@ class PlayTiming:
         self.heads = heads
         self._bars = tuple(bars)
         self._config = config
-        self._moves: dict[tuple[Side, int, int], BarMove] = {}
+        self._calm = replace(config, speed_fraction=config.calm_speed_fraction, lift=config.calm_lift,
+                             shortest=config.calm_shortest)
+        self._moves: dict[tuple[Side, int, int, bool], BarMove] = {}
         self.settle = self._base.settle
 
     def contact_delay(self, side: Side, bar: int) -> float:
@@ -69,15 +71,28 @@ class PlayTiming:
     def strike_duration(self, side: Side, bar: int) -> float:
         return self._base.strike_duration(side, bar)
 
-    def move(self, side: Side, start: int, goal: int) -> BarMove:
-        """The move between two bars' hover postures, shaped to clear the bars in between (bar_move)."""
-        key = (side, start, goal)
+    def move(self, side: Side, start: int, goal: int, calm: bool = False) -> BarMove:
+        """The move between two bars' hover postures, shaped to clear the bars in between (bar_move): the
+        fastest, or (`calm`) one at `MoveConfig.calm_speed_fraction` of the joints' top speed."""
+        key = (side, start, goal, calm)
         if key not in self._moves:
             over = self._bars[min(start, goal):max(start, goal) + 1]
             self._moves[key] = plan_bar_move(side, self.heads[side], self._targets[start].q(side),
                                              self._targets[goal].q(side), over, self._targets[goal].normal,
-                                             self._config)
+                                             self._calm if calm else self._config)
         return self._moves[key]
+
+    def move_in(self, side: Side, start: int, goal: int, room: float) -> tuple[float, BarMove]:
+        """The move to make in `room` seconds (from the end of the strike before to the latest the arm may
+        arrive): (how long after the strike's end it starts, the move). The calm move after the arm has
+        come up from the strike where there is room for both, else as much of that as fits; the fastest
+        move otherwise, started as late as its slack and `after_strike` allow."""
+        wake = self._config.after_strike
+        calm = self.move(side, start, goal, calm=True)
+        if calm.arrival <= room:
+            return min(wake, room - calm.arrival), calm
+        fast = self.move(side, start, goal)
+        return min(wake, max(room - fast.arrival, 0.0)), fast
 
     def move_time(self, side: Side, start: int, goal: int) -> float:
         """Until the lagging arm is near enough over the goal bar to strike (0 for the same bar)."""
@@ -164,8 +179,9 @@ def schedule(plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTar
             index = start + position(shifted, step.strike)
             target = targets[step.strike.bar]
             if step.previous_bar is not None and step.previous_bar != step.strike.bar:
-                move = timing.move(side, step.previous_bar, step.strike.bar)
-                actions.append(Action(t0 + step.free_at, "move", (side,), (), arm_joint_names(side),
+                room = step.strike_at - step.free_at - timing.settle
+                wait, move = timing.move_in(side, step.previous_bar, step.strike.bar, room)
+                actions.append(Action(t0 + step.free_at + wait, "move", (side,), (), arm_joint_names(side),
                                        move.times, move.angles))
             strike = target.strike(side)
             actions.append(Action(t0 + step.strike_at, "strike", (side,), (index,), strike.joint_names,

@@ -87,6 +87,22 @@ class MoveConfig:
     a strike started a few millimetres beside or below its place still hits its bar (bench play)."""
     shortest: float = 0.05
     """No move is commanded faster than this (s)."""
+    calm_speed_fraction: float = 0.2
+    """Where the music leaves time, a move goes at this share of the joints' top speed instead (planned the
+    same way), ..."""
+    calm_lift: float = 0.008
+    """... lifted at least this much (the lab arm's head hovers up to 6 mm lower than its estimate says: bench
+    play trial 1, a calm move without a lift still brushed the bar it left or went to, 9 stray contacts in
+    the tuning piece and the scale; with 8 mm, none; with 10 mm of predicted clearance instead, 1), taking
+    at least `calm_shortest` (a move to the next bar is over in 50 ms at the fastest, and a jerk that short
+    drops the lab arm's head onto the bars) ..."""
+    calm_shortest: float = 0.15
+    after_strike: float = 0.10
+    """... and starts up to this long after the strike before it has ended (s): the arm is still springing
+    back from the bar then, and the servo models' prediction starts from an arm at rest. Measured in the lab
+    world (bench play trials 1 and 5, tuning piece and scale): a 50 ms move to the next bar begun as the
+    strike's command ended dived onto the bar it left or the one it went to (5 stray contacts each); waiting
+    0.1 s left 4 and 0, and the stray heads still fell at 0.25 m/s at the end of the fast move."""
     sample: float = 5e-4
     """Step of the servo prediction (s)..."""
     look_every: float = 0.004
@@ -179,17 +195,19 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
     names = nm.arm_joint_names(side)
     start = np.asarray(start, float)
     goal = np.asarray(goal, float)
-    fastest = max(nm.min_duration(names, start, goal) / config.speed_fraction, config.shortest)
+    fastest = nm.min_duration(names, start, goal) / config.speed_fraction
+    # each share of the fastest move, none shorter than `shortest` (so a short move may have fewer to try)
+    durations = sorted({max(fastest * stretch, config.shortest) for stretch in config.durations})
     wanted = head(goal)
     lifts = np.arange(config.lift, config.max_lift + 1e-9, config.lift_step)
     # every predicted path starts where the head is now, so none clears the bars by more than it does there
     ceiling = clearance(head(start)[None, :], bars) - CEILING_ROUNDING
     best: BarMove | None = None
-    for stretch in config.durations:
+    for planned in durations:
         for lift in lifts:
             lifted = lift_by_shoulder(head, start + config.lift_at * (goal - start), float(lift))
             middle = nm.clamp_angles(names, lifted)  # within the joints' limits, as every command
-            duration = fastest * stretch
+            duration = planned
             keys = np.vstack([start, middle, goal])
             trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)
             ratio = trajectory.max_speed_ratio()
