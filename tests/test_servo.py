@@ -170,7 +170,7 @@ def test_a_head_that_is_never_seen_is_reported_not_seen(table, instrument) -> No
     words = servo_words("en", report.message)
     assert "cannot see the head of my left beater" in words and "yellow line" in words
     assert result.reports[Side.RIGHT].status is ArmStatus.OK
-    assert sum(1 for s in steps if Side.LEFT in s.commands and s.phase == "servo") == servo.config.max_misses
+    assert sum(1 for s in steps if Side.LEFT in s.commands and s.phase == "servo") == servo.config.unseen_looks
     # After a look that did not find it, the search widens again.
     assert steps[1].search_radius >= servo.config.search_radius
 
@@ -191,7 +191,7 @@ def test_a_head_hidden_on_its_own_shadow_is_looked_for_higher_up(table, instrume
 
     result, steps = run(servo, TRUE_ARMS, in_view=high_enough)
     looks = [s.commands[Side.LEFT].wanted_head @ up for s in steps if Side.LEFT in s.commands and s.phase == "servo"]
-    assert looks[1] > looks[0] + 0.02  # the second look from higher up
+    assert looks[1] == pytest.approx(looks[0]) and looks[2] > looks[1] + 0.02  # the third from higher up
     assert result.reports[Side.LEFT].status is ArmStatus.OK, result.messages
 
 

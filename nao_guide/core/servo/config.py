@@ -23,17 +23,23 @@ class ServoConfig:
     max_iterations: int = 8
     """Looks at the servo point before giving up on an arm."""
     max_misses: int = 3
-    """Looks at the servo point that do not find the head before it is reported not seen."""
+    """An arm seen before and then missed in one look fewer than this in a row over its servo point is left
+    with what was learnt (a dark bar in dim light); the survey adds to it."""
     retry_height: float = 0.008
     """After a look that did not find a head it had seen, look again this much higher per miss (another
     background behind the ball)."""
     approach_height: float = 0.030
     """The first look is from this much above the servo point: an uncorrected head can be off by as much
     (a beater turned in the hand), and must not land on the bars."""
+    unseen_looks: int = 4
+    """Looks at the servo point that do not find a head not seen yet before it is reported not seen: the
+    first two from `approach_height` (the second with the head turned toward the arm: a beater held far
+    out), then ..."""
     unseen_retry_height: float = 0.025
-    """A head not seen yet is looked for again this much higher per miss: a head low over the bars sits on
-    its own shadow under a lamp (bench play lab trial 3, dark: a quarter of its edge clear at 5 mm over the
-    bar), and higher up the shadow falls away from it."""
+    """... each this much higher than the one before: a head low over the bars sits on its own shadow under
+    a lamp (bench play lab trial 3, dark: a quarter of its edge clear at 5 mm over the bar), and higher up
+    the shadow falls away from it. (Higher from the second look on, trial 10's head, held 22 mm out, rose
+    out of the view instead.)"""
     survey: int = 3
     """Further bars each arm is looked at once, spread over the bars it plays (farthest from those already
     seen first), so the correction is measured across its reach rather than extrapolated from one point."""

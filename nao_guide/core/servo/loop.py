@@ -126,7 +126,7 @@ class VisualServo:
         for side in sides:
             arm = self.arms[side]
             cfg = self.config
-            above = (cfg.approach_height + cfg.unseen_retry_height * arm.misses if not arm.seen
+            above = (cfg.approach_height + cfg.unseen_retry_height * max(arm.misses - 1, 0) if not arm.seen
                      else cfg.retry_height * arm.lost)  # a look from elsewhere after a miss
             command = self._command(side, self.points[side], above)
             if command is None:
@@ -236,7 +236,7 @@ class VisualServo:
             # survey add to it.
             arm.status = ArmStatus.NOT_CONVERGED
             arm.message = ServoMessage("not_over_bar", arm.side)
-        elif not arm.seen and arm.misses >= self.config.max_misses:
+        elif not arm.seen and arm.misses >= self.config.unseen_looks:
             # (An arm seen before is given up on only after misses in a row: a head seen in every other
             # frame, just at the edge of what the detector accepts, is still seen.)
             arm.status = ArmStatus.NOT_SEEN
