@@ -26,10 +26,19 @@ class Motion:
         self.robot = robot
         self.config = config
         self.check_stop = check_stop
+        self.tick: Callable[[float], None] | None = None
+        """Called at every poll while waiting (None: nothing to do then)..."""
+        self.poll = config.poll
+        """... which comes this often (s of robot time)."""
+
+    def watch(self, tick: Callable[[float], None] | None, poll: float | None = None) -> None:
+        """Call `tick(now)` every `poll` seconds while waiting from now on (None: stop, back to the usual poll)."""
+        self.tick = tick
+        self.poll = self.config.poll if tick is None or poll is None else poll
 
     def wait_until(self, t: float) -> None:
         """Wait for robot time `t`, checking for a stop request every `poll` seconds."""
-        wait_polling(self.robot, t, self.config.poll, self.check_stop)
+        wait_polling(self.robot, t, self.poll, self.check_stop, self.tick)
 
     def start(self, names: Sequence[str], times: np.ndarray, angles: np.ndarray) -> float:
         """Begin a motion without waiting for it (NAOqi's post), return its end time."""

@@ -57,6 +57,7 @@ from nao_guide.performer.schedule import (
     shift,
 )
 from nao_guide.performer.watching import Eyes, HeadsSeen
+from nao_guide.performer.wrist import WATCH_POLL, WristWatch
 from nao_guide.prompts import LANGUAGES, render, servo_words
 from nao_guide.robot.base import Robot
 
@@ -115,6 +116,10 @@ class Performer:
         bars not heard on their own bar again after their arm was servoed again."""
         self.ear_problem: str | None = None
         """Why the notes could not be checked by ear, though there is an ear (None: they can be)."""
+        self.wrists = WristWatch(robot)
+        self.contact_lateness: dict[Side, float] = {}
+        """How much later (s) each arm's strikes meet the bar than the strike's servo model says, as its
+        wrist encoders saw it through the learning strikes (performer/wrist.py)."""
         self.doubted: set[Side] = set()
         """Arms whose aim the ear doubts (a learning strike not heard on its bar, a note of the last song
         not heard right): servoed again before the next song, as the aim drifts over a session."""
@@ -243,7 +248,8 @@ class Performer:
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
         # Each arm as it plays: the servo's estimate, or the model as it is (without servoing).
         arms = {s: (self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s) for s in SIDES}
-        contact = {(side, target.index): expected_contact(target, side, arms[side])
+        late = self.contact_lateness
+        contact = {(side, target.index): expected_contact(target, side, arms[side]) + late.get(side, 0.0)
                    for target in targets for side in target.sides}
         return PlayTiming(targets, contact, {s: a.head for s, a in arms.items()}, self._bar_surfaces(),
                           self.config.moves)
@@ -315,7 +321,14 @@ class Performer:
         tuning = PerformanceReport(piece.title, float(piece.tempo.bpm))
         self.tunings.append(tuning)
         strikes: list[Strike] = []
-        self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
+        if self.servo_enabled:  # unservoed, many strikes miss their bar: their timing says nothing
+            self.motion.watch(self.wrists.tick, WATCH_POLL)
+        try:
+            self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
+        finally:
+            self.motion.watch(None)
+        for side, late in self.wrists.lateness().items():
+            self.contact_lateness[side] = self.contact_lateness.get(side, 0.0) + late
         try:
             if not strikes:
                 raise ValueError("the learning strikes were not played")
@@ -434,6 +447,8 @@ class Performer:
                 continue
             assert action.times is not None and action.angles is not None
             self.motion.start(action.names, action.times, action.angles)
+            if action.kind == "strike" and self.motion.tick is not None:
+                self.wrists.started(action, report)
             if action.kind == "strike":
                 for i in action.notes:
                     report.notes[i].started = self.robot.time()
