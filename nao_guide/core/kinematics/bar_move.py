@@ -97,6 +97,7 @@ class MoveConfig:
     at least `calm_shortest` (a move to the next bar is over in 50 ms at the fastest, and a jerk that short
     drops the lab arm's head onto the bars) ..."""
     calm_shortest: float = 0.15
+    """(s) ..."""
     after_strike: float = 0.10
     """... and starts up to this long after the strike before it has ended (s): the arm is still springing
     back from the bar then, and the servo models' prediction starts from an arm at rest. Measured in the lab
