@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from nao_guide.bench.play import SCALE, TEMPO, Conditions, _before_the_torso, trial_scenario
+from nao_guide.bench.play import SCALE, TEMPO, Conditions, before_the_torso, trial_scenario
 from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.performer.schedule import Action
 from nao_guide.performer.wrist import MIN_STRIKES, WATCH_POLL, WristWatch
@@ -75,7 +75,7 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     parts = assemble(SessionSpec(scenario=scenario), Knowledge.load())
     try:
         assert parts.sim is not None
-        _before_the_torso(parts.sim)
+        before_the_torso(parts.sim)
         performer = parts.performer(servo_enabled=True)
         score = score_report(performer.play(SCALE, TEMPO), parts.sim.hits.events)
         assert score.right == len(score.notes)

@@ -130,7 +130,7 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
         sim = parts.sim
         if sim is None:
             raise RuntimeError("bench play runs in the simulation only")
-        _before_the_torso(sim)
+        before_the_torso(sim)
         performer = parts.performer(servo_enabled=servo, config=config)
         reports = []
         score = Score()
@@ -160,7 +160,7 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
         parts.close()
 
 
-def _before_the_torso(sim: Simulation) -> None:
+def before_the_torso(sim: Simulation) -> None:
     """The trial's placement is drawn in the accepted region, which is in the robot's torso frame; a leaning
     robot's torso is not where the world's frame would put it (up to 10 mm off), so the instrument is slid
     on the table to stand where it was drawn relative to the real torso (level, at the table's height), as
@@ -385,4 +385,5 @@ def run_play_benchmark(trials: int | None, seed: int = 0, detection_frames: int 
     return figures(run_trials(trials, seed, conditions, say, notes, after_trial=keep, done=earlier))
 
 
-__all__ = ["Conditions", "measure_detection", "run_play_benchmark", "run_trials", "summarize", "trial_scenario"]
+__all__ = ["Conditions", "before_the_torso", "measure_detection", "run_play_benchmark", "run_trials", "summarize",
+           "trial_scenario"]
