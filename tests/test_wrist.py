@@ -51,13 +51,27 @@ def strike(watch: WristWatch, wrist: Wrist, side: Side, start: float, late: floa
         watch.tick(wrist.now)
 
 
+class Waits:
+    """What `WristWatch.reading` asks of the performer's motion: who to call at every poll, how often."""
+
+    def __init__(self) -> None:
+        self.polls: list[float | None] = []
+
+    def watch(self, tick: object, poll: float | None = None) -> None:
+        self.polls.append(poll)
+
+
 def test_each_arm_learns_how_late_its_blows_come() -> None:
     wrist = Wrist()
     watch = WristWatch(wrist)  # type: ignore[arg-type]
-    for k in range(MIN_STRIKES + 2):
-        strike(watch, wrist, Side.LEFT, 1.0 + k, 0.013)
-    for k in range(MIN_STRIKES - 1):  # too few to go by
-        strike(watch, wrist, Side.RIGHT, 20.0 + k, 0.013)
+    strike(watch, wrist, Side.LEFT, 0.0, 0.013)  # not reading: not counted
+    waits = Waits()
+    with watch.reading(waits):  # type: ignore[arg-type]
+        for k in range(MIN_STRIKES + 2):
+            strike(watch, wrist, Side.LEFT, 1.0 + k, 0.013)
+        for k in range(MIN_STRIKES - 1):  # too few to go by
+            strike(watch, wrist, Side.RIGHT, 20.0 + k, 0.013)
+    assert waits.polls == [WATCH_POLL, None]  # polled finely while reading, then as before
     late = watch.lateness()
     assert set(late) == {Side.LEFT}
     assert late[Side.LEFT] == pytest.approx(0.013, abs=WATCH_POLL / 2 + 1e-3)

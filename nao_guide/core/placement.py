@@ -57,11 +57,11 @@ class AcceptedRegion:
     def contains(self, T_torso_instrument: np.ndarray) -> bool:
         return self._within(T_torso_instrument, EXACT)
 
-    def near(self, T_torso_instrument: np.ndarray, margin: RegionMargin | None = None) -> bool:
-        """Whether a pose is in the region grown by `margin` on every side (default NEAR_MARGIN): a pose seen
+    def near(self, T_torso_instrument: np.ndarray, margin: RegionMargin = NEAR_MARGIN) -> bool:
+        """Whether a pose is in the region grown by `margin` on every side: a pose seen
         just outside may be inside (the camera's pose on the head is only known to a few millimetres), and
         the robot plays there if every bar is within reach (the caller checks that)."""
-        return self._within(T_torso_instrument, NEAR_MARGIN if margin is None else margin)
+        return self._within(T_torso_instrument, margin)
 
     def _within(self, T_torso_instrument: np.ndarray, m: RegionMargin) -> bool:
         x, y, z = T_torso_instrument[:3, 3]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -57,7 +58,7 @@ from nao_guide.performer.schedule import (
     shift,
 )
 from nao_guide.performer.watching import Eyes, HeadsSeen
-from nao_guide.performer.wrist import WATCH_POLL, WristWatch
+from nao_guide.performer.wrist import WristWatch
 from nao_guide.prompts import LANGUAGES, render, servo_words
 from nao_guide.robot.base import Robot
 
@@ -321,12 +322,9 @@ class Performer:
         tuning = PerformanceReport(piece.title, float(piece.tempo.bpm))
         self.tunings.append(tuning)
         strikes: list[Strike] = []
-        if self.servo_enabled:  # unservoed, many strikes miss their bar: their timing says nothing
-            self.motion.watch(self.wrists.tick, WATCH_POLL)
-        try:
+        # (unservoed, many strikes miss their bar: their timing says nothing)
+        with self.wrists.reading(self.motion) if self.servo_enabled else nullcontext():
             self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
-        finally:
-            self.motion.watch(None)
         for side, late in self.wrists.lateness().items():
             self.contact_lateness[side] = self.contact_lateness.get(side, 0.0) + late
         try:
@@ -447,9 +445,8 @@ class Performer:
                 continue
             assert action.times is not None and action.angles is not None
             self.motion.start(action.names, action.times, action.angles)
-            if action.kind == "strike" and self.motion.tick is not None:
-                self.wrists.started(action, report)
             if action.kind == "strike":
+                self.wrists.started(action, report)
                 for i in action.notes:
                     report.notes[i].started = self.robot.time()
                     p = plan[i]

@@ -15,11 +15,14 @@ was stopped - the predicted contact).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from nao_guide.core.nao_model import Side
+from nao_guide.performer.motion import Motion
 from nao_guide.performer.records import PerformanceReport
 from nao_guide.performer.schedule import Action
 from nao_guide.robot.base import Robot
@@ -65,16 +68,30 @@ class _Strike:
 
 
 class WristWatch:
-    """Reads the wrists through the strikes it is told of (`started`, then `tick` as time passes), and says
-    how much later than predicted each arm's strikes met the bar (`lateness`)."""
+    """While `reading`, reads the wrists through the strikes it is told of (`started`, then `tick` as time
+    passes), and says how much later than predicted each arm's strikes met the bar (`lateness`)."""
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self._strikes: dict[Side, list[_Strike]] = {}
+        self._on = False
+
+    @contextmanager
+    def reading(self, motion: Motion) -> Iterator[None]:
+        """Read the strikes started meanwhile, `motion`'s waits polling every WATCH_POLL for it."""
+        self._on = True
+        motion.watch(self.tick, WATCH_POLL)
+        try:
+            yield
+        finally:
+            self._on = False
+            motion.watch(None)
 
     def started(self, action: Action, report: PerformanceReport) -> None:
         """The strike `action` (one arm's, or a chord's) began at its time; each note's blow is due at its
-        onset."""
+        onset. Nothing while not `reading`."""
+        if not self._on:
+            return
         assert action.times is not None and action.angles is not None
         for i in action.notes:
             side = report.notes[i].planned.side

@@ -123,9 +123,9 @@ class VisualServo:
         model thinks does not land on the bars); an arm whose corrected head cannot get there must be
         re-gripped."""
         out: dict[Side, ArmCommand] = {}
+        cfg = self.config
         for side in sides:
             arm = self.arms[side]
-            cfg = self.config
             above = (cfg.approach_height + cfg.unseen_retry_height * max(arm.misses - 1, 0) if not arm.seen
                      else cfg.retry_height * arm.lost)  # a look from elsewhere after a miss
             command = self._command(side, self.points[side], above)
