@@ -103,7 +103,7 @@ def extract(image: np.ndarray, config: FeatureConfig, mask: np.ndarray | None = 
     keypoints, descriptors = _detector(config).detectAndCompute(image, mask)
     if descriptors is None or not keypoints:
         return Features.empty(config)
-    points = np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2)
+    points: np.ndarray = np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2)
     if s != 1.0:
         points = (points + 0.5) / np.float32(s) - 0.5  # pixel centres are whole numbers at both sizes
     return Features(points, descriptors)
