@@ -67,7 +67,8 @@ def test_bench_play_goes_on_after_the_trials_it_kept(tmp_path: Path, monkeypatch
     def summary(*_args: Any) -> dict[str, Any]:
         return {"notes": 10, "right": 9, "wrong": 1, "missed": 0, "onset_errors_ms": [1.0], "tempi": [120.0],
                 "servo_iterations": {"left": 2, "right": 3}, "servo_looks": 5, "strays": 0,
-                "heard": {"right": 9, "wrong": 1, "missed": 0}, "pauses": 0, "reservos": 0, "messages": []}
+                "heard": {"right": 9, "wrong": 1, "missed": 0}, "pauses": 0, "reservos": 0, "messages": [],
+                "watch_looks": 4, "moved_alarms": 0}
 
     monkeypatch.setattr(play, "_session", session)
     monkeypatch.setattr(play, "_summary", summary)

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
     from nao_guide.core.nao_model import Side
     from nao_guide.guide import GuideEvent
-    from nao_guide.robot.base import CameraImage, Robot, SimControls
+    from nao_guide.robot.base import CameraImage, PendingImage, Robot, SimControls
 
 
 class Connected(Message):
@@ -142,6 +142,9 @@ class RealTime:
 
     def camera_image(self) -> CameraImage:
         return self._robot.camera_image()
+
+    def request_image(self) -> PendingImage:
+        return self._robot.request_image()
 
     def joint_positions(self, names: Any) -> np.ndarray:
         return self._robot.joint_positions(names)

@@ -118,7 +118,8 @@ def trial_scenario(index: int, seed: int, conditions: Conditions = Conditions())
     return scenario, along
 
 
-def _songs() -> list[Song]:
+def shipped_songs() -> list[Song]:
+    """The songs that come with nao-guide, in the library's order."""
     library = SongLibrary()
     return [e.song for e in library.entries() if e.song is not None and e.origin == "shipped"]
 
@@ -192,6 +193,7 @@ def _summary(score: Score, reports: list[PerformanceReport], performer: Performe
         "heard_right_but_not": sum(h == "right" and t != "right" for h, t in score.heard_against_truth),
         "reservos": sum(r.reservos for r in reports),
         "messages": [m for r in reports for m in r.messages],
+        "watch_looks": len(performer.glances), "moved_alarms": sum(g.moved for g in performer.glances),
     }
 
 
@@ -204,7 +206,7 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
     `after_trial(done)` is called after each one (to keep a long run's figures so far). `done`: trials 0,
     1, ... already played by an earlier run of the same benchmark (--resume); the next one follows them."""
     knowledge = Knowledge.load()
-    songs = _songs()
+    songs = shipped_songs()
     out: list[Trial] = list(done)
     i = len(out) - 1
     while True:
@@ -212,7 +214,7 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
         if (trials is not None and i >= trials) or (trials is None and sum(t.servo["notes"] for t in out) >= notes):
             break
         scenario, along = trial_scenario(i, seed, conditions)
-        song = _playable_song(songs, i) if pieces is None else pieces[-1]
+        song = playable_song(songs, i) if pieces is None else pieces[-1]
         played = [SCALE, song] if pieces is None else list(pieces)
         t0 = time.perf_counter()
         trial = Trial(i, scenario.robot.profile, scenario.lighting.preset, along, song.title)
@@ -238,7 +240,8 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
     return out
 
 
-def _playable_song(songs: list[Song], i: int) -> Song:
+def playable_song(songs: list[Song], i: int) -> Song:
+    """The i-th song, or the next after it that the arms can play at TEMPO."""
     for k in range(len(songs)):
         song = songs[(i + k) % len(songs)]
         try:
@@ -287,6 +290,14 @@ def _listening(trials: list[Trial]) -> dict[str, Any]:
     agree = sum(t.servo.get("heard_agree", 0) for t in trials)
     return {"checked": checked, "agree": agree, "agreement": round(agree / checked, 4) if checked else math.nan,
             "heard_right_but_not": sum(t.servo.get("heard_right_but_not", 0) for t in trials)}
+
+
+def _moved_check(trials: list[Trial]) -> dict[str, int]:
+    """The looks at the instrument while playing, in every session of every trial, and how many of them
+    took the still instrument for moved (each a false alarm: the bench never moves it)."""
+    sessions = [d for t in trials for d in (t.servo, t.without_servo, t.grip_right_without_servo, t.thesis_servo)
+                if d]
+    return {"looks": sum(d["watch_looks"] for d in sessions), "false_alarms": sum(d["moved_alarms"] for d in sessions)}
 
 
 def _thesis_summary(trials: list[Trial], conditions: Conditions) -> dict[str, Any] | None:
@@ -342,6 +353,7 @@ def summarize(trials: list[Trial], detection: dict[str, Any] | None, conditions:
                   "missed": sum(t.servo["heard"]["missed"] for t in trials)},
         "listening": _listening(trials),
         "reservos": sum(t.servo["reservos"] for t in trials),
+        "moved_check": _moved_check(trials),
         "beater_detection": detection,
         "conditions": conditions.__dict__,
         "seconds": round(seconds, 1),
@@ -385,5 +397,5 @@ def run_play_benchmark(trials: int | None, seed: int = 0, detection_frames: int 
     return figures(run_trials(trials, seed, conditions, say, notes, after_trial=keep, done=earlier))
 
 
-__all__ = ["Conditions", "before_the_torso", "measure_detection", "run_play_benchmark", "run_trials", "summarize",
-           "trial_scenario"]
+__all__ = ["Conditions", "before_the_torso", "measure_detection", "playable_song", "run_play_benchmark", "run_trials",
+           "shipped_songs", "summarize", "trial_scenario"]

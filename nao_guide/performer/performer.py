@@ -38,6 +38,7 @@ from nao_guide.performer.events import (
 )
 from nao_guide.performer.listening import Listening, Strike, tuning_piece
 from nao_guide.performer.motion import Motion
+from nao_guide.performer.moved import INSTRUMENT_MOVED, Glance, Lookout, MoveWatch
 from nao_guide.performer.records import (
     DEFAULT_PLAY,
     Ear,
@@ -68,8 +69,6 @@ PLACE_MOVE_MINIMUM = 0.3
 """The shortest move (s) into place before a song (or what is left of it after a pause) starts."""
 LAST_NOTE_RING = 0.3
 """After the last strike, this long (s) before the song counts as done."""
-SUSPICIOUS_LOOKS = 2
-"""Looks in a row that see the instrument moved before the song pauses."""
 THESIS_DETECTOR = HOUGH.method
 """The thesis' servo finds the heads as the thesis did: HoughCircles."""
 
@@ -103,6 +102,11 @@ class Performer:
         """Called with every beater-head look (the frame and what was found): a live preview of the aim check."""
         self.motion = Motion(robot, config, self._check_stop)
         self.eyes = Eyes(robot, detector, config)
+        self.lookout = Lookout(robot, detector, config.moved)
+        self.move_watch: MoveWatch | None = None
+        """What decides whether the instrument moved, from the looks since playing (re)started."""
+        self.glances: list[Glance] = []
+        """Every look at the instrument while playing, through the session."""
         self.recovery = Recovery(self.motion, self.eyes, config, self.perceive, self._say)
         self.T_torso_instrument: np.ndarray | None = None
         self.servo_result: ServoResult | None = None
@@ -173,7 +177,8 @@ class Performer:
         last: Detection | None = None
         for _ in range(self.config.perceive_frames):
             self._check_stop()
-            det = self.detector.detect(self.eyes.look())
+            image = self.eyes.look()
+            det = self.detector.detect(image)
             last = det
             if det.found and det.T_torso_instrument is not None:
                 T = det.T_torso_instrument
@@ -185,6 +190,7 @@ class Performer:
                 message = f"instrument {where}" + ("" if inside else ": not where I can reach every bar")
                 if inside:
                     self.T_torso_instrument = T
+                    self.lookout.seed(image, det)
                 self._tell(Status(self.robot.time(), message))
                 return Perception(True, T, inside, message, det)
         message = last.message if last is not None and last.message else "I cannot find the instrument"
@@ -378,7 +384,8 @@ class Performer:
         if self._play_all(plan, targets, timing, report, learning):
             self.motion.wait_until(self.robot.time() + LAST_NOTE_RING)
             report.completed = True
-            self._tell(Done(self.robot.time(), self._summary(report)))
+            checked = self.ear is not None and self.config.listen and self.bar_sounds is not None
+            self._tell(Done(self.robot.time(), report.summary(checked)))
         self.safe_pose()
 
     def _play_all(self, plan: Sequence[PlannedStrike], targets: tuple[BarTarget, ...], timing: PlayTiming,
@@ -393,7 +400,7 @@ class Performer:
             except Pause as pause:
                 report.pauses += 1
                 self._tell(Paused(self.robot.time(), pause.why))
-                index = self._next_unplayed(report)
+                index = report.next_unplayed()
                 recovered = self._recover(pause, report)
                 if recovered is None:
                     report.messages.append(pause.why)
@@ -409,12 +416,6 @@ class Performer:
         self.doubted |= {side for side, misses in listening.misses.items() if misses}
         return True
 
-    def _next_unplayed(self, report: PerformanceReport) -> int:
-        for note in report.notes:
-            if math.isnan(note.started):
-                return note.index
-        return len(report.notes)
-
     def _play_from(self, plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTarget], timing: PlayTiming,
                    report: PerformanceReport, listening: Listening) -> int:
         """Play plan[start:]; returns len(plan) when done. Raises Pause to pause."""
@@ -426,19 +427,12 @@ class Performer:
         actions = schedule(plan, start, targets, timing, t0, cfg.listening.listen_after)
         for note in report.notes[start:]:
             note.onset = t0 + note.planned.time - part[0].time
-        last_look = self.robot.time()
-        suspicious = 0
+        assert self.T_torso_instrument is not None
+        self.move_watch = MoveWatch(self.T_torso_instrument, cfg.moved, self.glances)
+        self.lookout.reset()
         for action in actions:
-            # Watch the instrument where the gap before this action allows a frame.
             latency = self.robot.command_latency if action.kind != "listen" else 0.0
-            if (cfg.watch and self.eyes.fits(action.time - latency - self.robot.time())
-                    and self.robot.time() - last_look >= cfg.watch_interval):
-                last_look = self.robot.time()
-                assert self.T_torso_instrument is not None
-                moved = self.eyes.watch(self.T_torso_instrument)
-                suspicious = suspicious + 1 if moved else 0
-                if suspicious >= SUSPICIOUS_LOOKS:
-                    raise Pause("the instrument moved: I stop to look where it is now")
+            self._glance(action.time - latency)
             self.motion.wait_until(action.time - latency)  # a real robot starts moving this long after the call
             if action.kind == "listen":
                 listening.listen(action, plan, report)
@@ -452,6 +446,15 @@ class Performer:
                     p = plan[i]
                     self._tell(NoteStruck(self.robot.time(), p.bar, i, len(plan), p.note, p.side))
         return len(plan)
+
+    def _glance(self, before: float) -> None:
+        """Watch the instrument while playing (a frame asked for, followed where the gap allows); raises Pause
+        when it has moved."""
+        if not self.config.watch or self.move_watch is None:
+            return
+        det = self.lookout.poll(before - self.robot.time())
+        if det is not None and self.move_watch.seen(det):
+            raise Pause(f"{INSTRUMENT_MOVED}: I stop to look where it is now")
 
     def _recover(self, pause: Pause, report: PerformanceReport) -> tuple[tuple[BarTarget, ...], PlayTiming] | None:
         """After a pause: arms up, find the instrument again (waiting for it to be put back if needed),
@@ -482,13 +485,6 @@ class Performer:
                             self.config.servo, estimates=self.estimates)
         return self.recovery.slipped(servo, self.estimates, self._bar_surfaces(), self.T_torso_instrument[:3, 2],
                                      self.on_heads)
-
-    def _summary(self, report: PerformanceReport) -> str:
-        text = f"played {report.played} of {report.planned} strikes"
-        if self.ear is not None and self.config.listen and self.bar_sounds is not None:
-            h = report.heard
-            text += f"; heard {h['right']} right, {h['wrong']} wrong, {h['missed']} missed"
-        return text
 
 
 __all__ = ["Performer"]

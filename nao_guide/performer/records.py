@@ -17,6 +17,7 @@ from nao_guide.core.servo.thesis import DEFAULT_THESIS_SERVO, ThesisServoConfig
 from nao_guide.core.vision.beater import OURS as BEATER_OURS
 from nao_guide.core.vision.beater import BeaterDetectorConfig
 from nao_guide.core.vision.detector import Detection
+from nao_guide.performer.moved import DEFAULT_WATCH, WatchConfig
 
 ServoMethod = Literal["ours", "thesis"]
 """"ours": `core.servo.VisualServo`; "thesis": the thesis' 1 degree / 1 mm steps with HoughCircles
@@ -61,15 +62,11 @@ class PlayConfig:
     poll: float = 0.02
     """Longest wait between checks for a stop request (robot time)."""
     watch: bool = True
-    watch_interval: float = 0.8
-    """Look at the instrument at most this often while playing..."""
+    """Watch the instrument while playing, and pause when it has moved ..."""
+    moved: WatchConfig = DEFAULT_WATCH
+    """... as this says (performer/moved.py)."""
     look_cost: float = 0.08
-    """... and only in a gap one and a half times this long before the next strike or move (grown to the
-    longest a look has really taken, servo looks included)."""
-    moved_distance: float = 0.004
-    """The instrument moved when its centre is this far from where the bars were targeted..."""
-    moved_yaw: float = math.radians(1.5)
-    """... or turned this much."""
+    """What a look is taken to cost before one has been timed (robot time)."""
     wait_for_instrument: float = 60.0
     """How long to wait for a person to put the instrument back before giving up."""
     perceive_frames: int = 6
@@ -137,6 +134,17 @@ class PerformanceReport:
     @property
     def played(self) -> int:
         return sum(1 for n in self.notes if not math.isnan(n.started))
+
+    def next_unplayed(self) -> int:
+        """The first note not struck yet (len(notes) when all were)."""
+        return next((n.index for n in self.notes if math.isnan(n.started)), len(self.notes))
+
+    def summary(self, checked_by_ear: bool) -> str:
+        text = f"played {self.played} of {self.planned} strikes"
+        if checked_by_ear:
+            h = self.heard
+            text += f"; heard {h['right']} right, {h['wrong']} wrong, {h['missed']} missed"
+        return text
 
 
 class PerformanceStopped(Exception):

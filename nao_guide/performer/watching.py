@@ -7,18 +7,12 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from nao_guide.core.frames import planar_yaw
 from nao_guide.core.nao_model import Side
 from nao_guide.core.vision.beater import BeaterDetectorConfig, BeaterMethod, HeadSighting, detect_heads
 from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.tracking import InstrumentTracker
 from nao_guide.performer.records import PlayConfig
 from nao_guide.robot.base import CameraImage, Robot
-
-LOOK_MARGIN = 1.5
-"""A look while playing needs a gap this many times the longest look so far ..."""
-LOOK_SLACK = 0.02
-"""... plus this (s) before the next strike or move."""
 
 HeadsSeen = Callable[[CameraImage, dict[Side, HeadSighting]], None]
 """Called with every beater-head look (the frame and what was found)."""
@@ -40,21 +34,6 @@ class Eyes:
         image = self.robot.camera_image()
         self.look_cost = max(self.look_cost, self.robot.time() - t0)
         return image
-
-    def fits(self, gap: float) -> bool:
-        """A look fits in a gap of `gap` seconds before the next action."""
-        return gap > LOOK_MARGIN * self.look_cost + LOOK_SLACK
-
-    def watch(self, T_torso_instrument: np.ndarray) -> bool:
-        """One look at the instrument while playing: True if it seems to have moved from where it was
-        targeted (`T_torso_instrument`)."""
-        det = self.tracker.update(self.look())
-        if not det.found or det.T_torso_instrument is None:
-            return False  # the arms hide part of it: not a reason to stop
-        T = det.T_torso_instrument
-        shift = float(np.linalg.norm(T[:2, 3] - T_torso_instrument[:2, 3]))
-        turn = abs(planar_yaw(T) - planar_yaw(T_torso_instrument))
-        return shift > self.config.moved_distance or turn > self.config.moved_yaw
 
     def heads(self, image: CameraImage, expected: Mapping[Side, np.ndarray], others: Mapping[Side, np.ndarray],
               search_radius: float, on_heads: HeadsSeen | None = None, method: BeaterMethod | None = None
@@ -80,4 +59,4 @@ class Eyes:
         return out
 
 
-__all__ = ["LOOK_MARGIN", "LOOK_SLACK", "Eyes", "HeadsSeen"]
+__all__ = ["Eyes", "HeadsSeen"]

@@ -66,11 +66,30 @@ class CameraTimeout(RobotError):
     """No camera image came in time (slow network or busy robot); nothing moved, the next frame may come."""
 
 
+class PendingImage(Protocol):
+    """A camera frame asked for and not yet taken: over Wi-Fi a frame takes a few hundred milliseconds to
+    come, so a robot that is playing asks for one and goes on striking until it is there."""
+
+    def ready(self) -> bool:
+        """The frame has arrived: `take()` returns at once."""
+        ...
+
+    def take(self) -> CameraImage:
+        """The frame, waiting for it if it has not arrived (CameraTimeout if it never does)."""
+        ...
+
+
 @runtime_checkable
 class Robot(Protocol):
     """A NAO, real or simulated. Every joint command is clamped to its limits and top speed."""
 
-    def camera_image(self) -> CameraImage: ...
+    def camera_image(self) -> CameraImage:
+        """The next frame, waited for: `request_image().take()`."""
+        ...
+
+    def request_image(self) -> PendingImage:
+        """Ask for the next frame without waiting for it."""
+        ...
 
     def joint_positions(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
         """Encoder readings (radians). On a real NAO they do not reveal calibration error."""

@@ -86,14 +86,19 @@ class InstrumentTracker:
     # --- full detection -----------------------------------------------------------------------------------
     def _detect(self, frame: CameraFrame) -> Detection:
         det = self.detector.detect(frame)
+        self.start(frame, det)
+        return det
+
+    def start(self, frame: CameraFrame, det: Detection) -> None:
+        """Follow the instrument from `det`, a full detection made on `frame` (elsewhere: the performer found
+        it with its arms out of the view and follows it from there while playing)."""
         if not det.found or det.support is None or det.T_camera_instrument is None:
             self._state = None
-            return det
+            return
         gray = to_gray(frame.bgr)
         px, xy = det.support.image_px.astype(np.float32), det.support.plane_xy
         self._state = _State(gray, px, xy, det.T_camera_instrument, det.quality.keyframe, frame.time)
         self._replenish(self._state)
-        return det
 
     # --- one tracked frame --------------------------------------------------------------------------------
     def _track(self, frame: CameraFrame, s: _State) -> Detection:

@@ -104,6 +104,20 @@ def naoqi_keys(traj: Trajectory, step: float) -> tuple[list[float], list[list[fl
 
 
 # --- the robot ----------------------------------------------------------------------------------------------
+class QiPendingImage:
+    """A getImageRemote call on its way (the camera pose is read when the frame is taken: while playing the
+    head is still)."""
+
+    def __init__(self, robot: QiRobot, handle: str, future: LinkFuture) -> None:
+        self._robot, self._handle, self._future = robot, handle, future
+
+    def ready(self) -> bool:
+        return self._future.isFinished()
+
+    def take(self) -> CameraImage:
+        return self._robot._image(self._handle, self._future)
+
+
 class QiRobot:
     """A NAO over NAOqi. Connects on construction; use as a context manager so it always rests and closes."""
 
@@ -204,7 +218,16 @@ class QiRobot:
     # --- seeing -----------------------------------------------------------------------------------------
     def camera_image(self) -> CameraImage:
         """The bottom camera's newest frame, its capture time on this computer's clock and the camera pose."""
+        return self.request_image().take()
+
+    def request_image(self) -> QiPendingImage:
+        """Ask ALVideoDevice for a frame and return at once; `take()` waits for it."""
+        self._check()
         handle = self._camera or self._subscribe()
+        return QiPendingImage(self, handle, self._services["ALVideoDevice"].getImageRemote(handle, _async=True))
+
+    def _image(self, handle: str, future: LinkFuture) -> CameraImage:
+        """The frame `future` brings, asking again while it brings none, until the camera timeout."""
         s = self.settings
         deadline = time.monotonic() + s.camera_timeout
         while True:
@@ -213,16 +236,16 @@ class QiRobot:
                 raise CameraTimeout(f"the camera sent no image within {s.camera_timeout:.1f} s: the network is slow "
                                     "or the robot is busy. Move the Wi-Fi router closer, or use a cable.")
             self._check()
-            future = self._services["ALVideoDevice"].getImageRemote(handle, _async=True)
             try:
                 img = wait_for(future, remaining)
             except CallFailed as exc:
-                if exc.timed_out:
-                    continue
-                self._failed("ALVideoDevice", "getImageRemote", exc.text)
+                if not exc.timed_out:
+                    self._failed("ALVideoDevice", "getImageRemote", exc.text)
+                img = None
             received = time.monotonic()
             if img is not None and len(img) >= 7:
                 break
+            future = self._services["ALVideoDevice"].getImageRemote(handle, _async=True)
         width, height, layers, colour_space, sec, usec, data = img[:7]
         bgr = decode_image(int(width), int(height), int(layers), int(colour_space), data)
         T = optical_pose(np.array(self._call("ALMotion", "getTransform", "CameraBottom", api.FRAME_TORSO, True),

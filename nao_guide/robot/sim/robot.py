@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from nao_guide.core import nao_model as nm
@@ -25,6 +26,28 @@ MOVE_POLL = 0.01
 """follow_trajectory advances the world this much at a time until the move has ended, s."""
 
 
+class SimPendingImage:
+    """A simulated frame on its way: the world's state is kept at the exposure (an alarm of the simulation)
+    and drawn when the frame is taken, so the robot may strike meanwhile."""
+
+    def __init__(self, sim: Simulation, exposure: float, delivery: float) -> None:
+        self.sim, self.exposure, self.delivery = sim, exposure, delivery
+        self._state: tuple[mujoco.MjData, np.ndarray] | None = None
+        sim.at(exposure, self._expose)
+
+    def _expose(self) -> None:
+        self._state = (self.sim.snapshot(), self.sim.encoder_angles(nm.HEAD_JOINTS))
+
+    def ready(self) -> bool:
+        return self.sim.time >= self.delivery
+
+    def take(self) -> CameraImage:
+        self.sim.advance_to(self.delivery)
+        assert self._state is not None, "the world passed the exposure without its alarm"
+        state, (yaw, pitch) = self._state
+        return CameraImage(self.sim.render_camera(state), self.exposure, T_torso_camera(float(yaw), float(pitch)))
+
+
 class SimRobot:
     """A simulated NAO. Its clock is the simulation's: waiting and moving advance the world. `sim` is the
     world itself, the simulation's own controls (the Robot protocol's SimControls)."""
@@ -41,12 +64,12 @@ class SimRobot:
         """The next frame to arrive at the scenario's frame rate; its time is the exposure's, the call returns
         when it is delivered (later, with [camera] latency); the pose comes from the head's encoders, as on a
         NAO."""
-        self.sim.advance_to(self._frames.next_exposure(self.sim.time))
-        exposed = self.sim.time
-        yaw, pitch = self.sim.encoder_angles(nm.HEAD_JOINTS)
-        bgr = self.sim.render_camera()
-        self.sim.advance_to(exposed + self._frames.delay())
-        return CameraImage(bgr, exposed, T_torso_camera(float(yaw), float(pitch)))
+        return self.request_image().take()
+
+    def request_image(self) -> SimPendingImage:
+        """The next frame to be exposed, delivered [camera] latency after; the world runs on meanwhile."""
+        exposure = self._frames.next_exposure(self.sim.time)
+        return SimPendingImage(self.sim, exposure, exposure + self._frames.delay())
 
     # --- moving --------------------------------------------------------------------------------------
     def joint_positions(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
@@ -62,7 +85,7 @@ class SimRobot:
                           angles: np.ndarray) -> None:
         self.start_trajectory(names, times, angles)
         while self.sim.moving:
-            self.sim.step(int(MOVE_POLL / self.sim.dt))
+            self.sim.advance(MOVE_POLL)
 
     def start_trajectory(self, names: list[str] | tuple[str, ...], times: np.ndarray,
                          angles: np.ndarray) -> float:

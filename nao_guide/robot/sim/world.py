@@ -8,8 +8,10 @@ NAO. Tests, benchmarks and the simulated visitor use the ground-truth methods he
 from __future__ import annotations
 
 import copy
+import heapq
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -118,6 +120,8 @@ class Simulation:
                                   m.geom_conaffinity[g])
                               for gs in self._beater_geoms.values() for g in gs}
         self._head_touch_pending = False
+        self._alarms: list[tuple[float, int, Callable[[], None]]] = []
+        self._alarm_count = 0
         self.ended_moves: deque[tuple[float, float]] = deque(maxlen=ENDED_MOVES_KEPT)
         """Moves that ran to their end: (sent + duration, when they ended), what a NAOqi future tells; the
         robot takes them (SimRobot.command_latency). A move taken over by a newer one is not among them."""
@@ -173,10 +177,26 @@ class Simulation:
         return True
 
     def advance_to(self, t: float) -> None:
-        """Run the world until time t (no-op if it has passed)."""
+        """Run the world until time t (no-op if it has passed), stopping at every alarm due on the way."""
+        while self._alarms and self._alarms[0][0] <= t:
+            due, _, call = heapq.heappop(self._alarms)
+            self._run_to(due)
+            call()
+        self._run_to(t)
+
+    def _run_to(self, t: float) -> None:
         steps = math.ceil((t - self.time) / self.dt - 1e-9)
         if steps > 0:
             self.step(steps)
+
+    def at(self, t: float, call: Callable[[], None]) -> None:
+        """Call `call` when the world reaches time t (at once if it has): a camera's exposure, or a
+        benchmark's push of the instrument at a moment of its choosing."""
+        if t <= self.time:
+            call()
+            return
+        self._alarm_count += 1
+        heapq.heappush(self._alarms, (t, self._alarm_count, call))
 
     def advance(self, duration: float) -> None:
         self.advance_to(self.time + duration)
