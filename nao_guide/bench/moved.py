@@ -18,7 +18,14 @@ from typing import Any
 import numpy as np
 
 from nao_guide.assembly import Knowledge, SessionSpec, assemble
-from nao_guide.bench.play import TEMPO, Conditions, before_the_torso, playable_song, shipped_songs, trial_scenario
+from nao_guide.bench.play import (
+    Conditions,
+    before_the_torso,
+    play_at_tempo,
+    playable_song,
+    shipped_songs,
+    trial_scenario,
+)
 from nao_guide.core.frames import instrument_pose, planar_yaw
 from nao_guide.performer import NoteStruck, Paused, PlayEvent
 from nao_guide.performer.moved import INSTRUMENT_MOVED
@@ -89,7 +96,7 @@ def moved_trial(index: int, seed: int, knowledge: Knowledge, conditions: Conditi
         ready = performer.prepare()
         song = playable_song(shipped_songs(), index)
         armed[0] = ready
-        report = performer.play(song, TEMPO) if ready else None
+        report = play_at_tempo(performer, song) if ready else None
         caught = [t for t in moved_pauses if pushed_at and t >= pushed_at[0]]
         false_alarms = [t for t in moved_pauses if not pushed_at or t < pushed_at[0]]
         score = score_report(report, sim.hits.events) if report is not None else None

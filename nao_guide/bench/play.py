@@ -136,15 +136,7 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
         reports = []
         score = Score()
         for song in songs:
-            try:
-                try:
-                    report = performer.play(song, TEMPO)
-                except TooFast as fast:  # too fast for the arms as they stand: at the fastest tempo they can
-                    if fast.max_bpm is None:
-                        raise
-                    report = performer.play(song, fast.max_bpm)
-            except Unplayable as exc:  # a bar out of reach with this grip: every note of it is missed
-                report = PerformanceReport(song.title, TEMPO, planned=0, messages=[str(exc)])
+            report = play_at_tempo(performer, song)
             reports.append(report)
             notes = score_report(report, sim.hits.events).notes
             score.notes.extend(notes)
@@ -159,6 +151,20 @@ def _session(scenario: Scenario, songs: list[Song], servo: bool, knowledge: Know
         return score, reports, performer
     finally:
         parts.close()
+
+
+def play_at_tempo(performer: Performer, song: Song) -> PerformanceReport:
+    """`song` at TEMPO, or at the fastest tempo the arms as they stand can play it; a song with a bar out of
+    reach with this grip is a report of nothing played (every note of it is missed)."""
+    try:
+        try:
+            return performer.play(song, TEMPO)
+        except TooFast as fast:
+            if fast.max_bpm is None:
+                raise
+            return performer.play(song, fast.max_bpm)
+    except Unplayable as exc:
+        return PerformanceReport(song.title, TEMPO, planned=0, messages=[str(exc)])
 
 
 def before_the_torso(sim: Simulation) -> None:
@@ -397,5 +403,5 @@ def run_play_benchmark(trials: int | None, seed: int = 0, detection_frames: int 
     return figures(run_trials(trials, seed, conditions, say, notes, after_trial=keep, done=earlier))
 
 
-__all__ = ["Conditions", "before_the_torso", "measure_detection", "playable_song", "run_play_benchmark", "run_trials",
-           "shipped_songs", "summarize", "trial_scenario"]
+__all__ = ["Conditions", "before_the_torso", "measure_detection", "play_at_tempo", "playable_song",
+           "run_play_benchmark", "run_trials", "shipped_songs", "summarize", "trial_scenario"]
