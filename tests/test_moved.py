@@ -114,3 +114,24 @@ def test_alarms_run_in_time_order_as_the_world_passes_them() -> None:
         assert seen[2][1] == pytest.approx(t0 + 0.05, abs=2 * sim.dt)
     finally:
         sim.close()
+
+
+def test_bench_moved_catches_a_3_mm_push_while_playing_in_the_lab() -> None:
+    """A small bench moved trial in the lab (2.5 frames a second over Wi-Fi, the arms in front of the bars):
+    the instrument pushed 3 mm at the fifth note is caught, and nothing before it was taken for a move."""
+    from dataclasses import replace
+
+    from nao_guide.assembly import Knowledge
+    from nao_guide.bench.moved import PushLimits, moved_trial, summarize
+    from nao_guide.bench.play import SCALE, Conditions
+    from nao_guide.performer.records import DEFAULT_PLAY
+
+    record = moved_trial(0, 0, Knowledge.load(), Conditions(realism="lab"),
+                         PushLimits(smallest=0.003, largest=0.003, first_note=4, last_note=4), song=SCALE,
+                         servo=False, config=replace(DEFAULT_PLAY, listen=False))
+    assert record["ready"] and record["pushed"] and record["push_mm"] == 3.0
+    assert record["caught"], record
+    assert record["seen_after_s"] < 3.0 and record["false_alarms"] == 0
+    assert record["looks_found"] >= 4
+    figures = summarize([record], 0)
+    assert figures["caught_rate"] == 1.0 and figures["false_alarms"] == 0 and figures["missed_pushes_mm"] == []

@@ -27,8 +27,10 @@ from nao_guide.bench.play import (
     trial_scenario,
 )
 from nao_guide.core.frames import instrument_pose, planar_yaw
+from nao_guide.core.music.song import Song
 from nao_guide.performer import NoteStruck, Paused, PlayEvent
 from nao_guide.performer.moved import INSTRUMENT_MOVED
+from nao_guide.performer.records import DEFAULT_PLAY, PlayConfig
 from nao_guide.robot.sim.scoring import score_report
 
 PUSH_STREAM = 41
@@ -63,8 +65,10 @@ def draw_push(index: int, seed: int, limits: PushLimits = PushLimits()) -> Push:
 
 
 def moved_trial(index: int, seed: int, knowledge: Knowledge, conditions: Conditions | None = None,
-                limits: PushLimits = PushLimits()) -> dict[str, Any]:
-    """One trial: its push, whether and how soon it was caught, the false alarms, the looks."""
+                limits: PushLimits = PushLimits(), song: Song | None = None, servo: bool = True,
+                config: PlayConfig = DEFAULT_PLAY) -> dict[str, Any]:
+    """One trial: its push, whether and how soon it was caught, the false alarms, the looks (`song`: instead
+    of the trial's; `servo`, `config`: a test's shorter session)."""
     scenario, _ = trial_scenario(index, seed, conditions or Conditions())
     push = draw_push(index, seed, limits)
     pushed_at: list[float] = []
@@ -92,9 +96,9 @@ def moved_trial(index: int, seed: int, knowledge: Knowledge, conditions: Conditi
                 armed[0] = False
                 push_now()
 
-        performer = parts.performer(progress=hear)
+        performer = parts.performer(progress=hear, servo_enabled=servo, config=config)
         ready = performer.prepare()
-        song = playable_song(shipped_songs(), index)
+        song = song or playable_song(shipped_songs(), index)
         armed[0] = ready
         report = play_at_tempo(performer, song) if ready else None
         caught = [t for t in moved_pauses if pushed_at and t >= pushed_at[0]]
