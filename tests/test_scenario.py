@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nao_guide.core.frames import instrument_pose
-from nao_guide.core.nao_model import JOINTS, SIDES, THESIS_CALIBRATIONS, Side
+from nao_guide.core.nao_model import HEAD_JOINTS, JOINTS, SIDES, THESIS_CALIBRATIONS, Side
 from nao_guide.core.placement import ACCEPTED
 from nao_guide.robot.sim.scenario import (
     ARM_JOINT_NAMES,
@@ -248,6 +248,25 @@ def test_no_profile_means_a_perfect_robot() -> None:
     imp = Imprecision()
     assert all(v == 0.0 for v in resolve_offsets(imp, 123).values())
     assert imp.backlash == 0.0 and imp.noise == 0.0
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_a_worn_robot_is_off_by_up_to_4_degrees_with_play_and_scatter_and_its_head_off_too(seed: int) -> None:
+    worn = Imprecision(profile="worn")
+    offsets = resolve_offsets(worn, seed)
+    arm = [abs(math.degrees(offsets[n])) for n in ARM_JOINT_NAMES]
+    head = [abs(math.degrees(offsets[n])) for n in HEAD_JOINTS]
+    assert max(arm) <= 4.0 and max(head) <= 1.5 and len(head) == 2
+    assert worn.backlash == pytest.approx(math.radians(1.2)) and worn.noise == pytest.approx(math.radians(0.4))
+    assert Imprecision(profile="worn", backlash_deg=0.3).backlash == pytest.approx(math.radians(0.3))
+
+
+def test_worn_offsets_reach_past_the_random_profile_s() -> None:
+    """Over many robots the worn offsets spread to ±4° where the random profile's stop at ±3°."""
+    worn = [abs(math.degrees(v)) for s in range(40) for n, v in resolve_offsets(Imprecision(profile="worn"), s).items()
+            if n in ARM_JOINT_NAMES]
+    assert 3.5 < max(worn) <= 4.0
 
 
 def test_profiles_bring_backlash_and_noise_unless_given() -> None:

@@ -66,14 +66,19 @@ class Score(_Score):
     """(heard, outcome) of every note the ear checked: what it heard against what the hit events say."""
 
 
+PLAY_PROFILES = (*PROFILES, "worn")
+"""The profiles of a guided visit's robot, and an old robot's (robot/sim/imprecision.py)."""
+
+
 @dataclass(frozen=True)
 class Conditions:
-    profiles: tuple[str, ...] = PROFILES
+    profiles: tuple[str, ...] = PLAY_PROFILES
     """Robot profiles the trials cycle through."""
     max_grip_mm: float = 25.0
-    """Beaters slide along the stick by up to this (mm, each side drawn on its own)."""
-    max_turn_deg: float = 5.0
-    max_tilt_deg: float = 3.0
+    """Beaters slide along the stick by up to this (mm, each side drawn on its own) ..."""
+    max_turn_deg: float = 10.0
+    max_tilt_deg: float = 10.0
+    """... and are turned about the forearm and tilted in the hand by up to these (degrees; issue 13)."""
     placement_margin: float = 0.9
     """Share of the accepted region's tolerances that placements are drawn from."""
     height_mm: float = 15.0

@@ -194,11 +194,13 @@ def register_bench(bench: Subparsers) -> None:
                    "servoing (default 1200)")
     p.add_argument("--trials", type=int, default=None, help="exactly this many trials instead of --notes")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--profile", action="append", choices=("v5", "v6", "random"),
-                   help="robot profile of the trials (repeat for several; default: v5, v6 and random in turn): "
-                   "v5 and v6 are invented joint-error tables, not measurements of real robots")
+    p.add_argument("--profile", action="append", choices=("v5", "v6", "random", "worn"),
+                   help="robot profile of the trials (repeat for several; default: v5, v6, random and worn in turn): "
+                   "v5 and v6 are invented joint-error tables, not measurements of real robots; worn is an "
+                   "old robot (offsets up to 4 degrees, backlash 1.2, noise 0.4, head 1.5)")
     p.add_argument("--max-grip", type=float, default=25.0, metavar="MM",
-                   help="beaters held off by up to this along the stick (default 25 mm)")
+                   help="beaters held off by up to this along the stick (default 25 mm; turned and tilted by up "
+                   "to 10 degrees)")
     p.add_argument("--no-thesis-servo", action="store_true",
                    help="skip the sessions with the thesis' servo (1 degree, then 1 mm a look, HoughCircles)")
     p.add_argument("--realism", choices=REALISMS, default=DEFAULT_REALISM,

@@ -17,7 +17,7 @@ from nao_guide.robot.sim.ranges import Range, check_choice, check_ranges
 ARM_JOINT_NAMES: tuple[str, ...] = tuple(n for side in SIDES for n in arm_joint_names(side))
 
 
-PROFILES = ("none", "v5", "v6", "random")
+PROFILES = ("none", "v5", "v6", "random", "worn")
 PROFILE_OFFSETS_DEG: dict[str, dict[str, float]] = {
     # Unreported joint calibration errors (true angle = encoder angle + offset), degrees. INVENTED tables,
     # not measurements: nobody measured the joint offsets of the thesis' V5 and V6 (it reports only its
@@ -41,6 +41,13 @@ PROFILE_OFFSETS_DEG: dict[str, dict[str, float]] = {
     },
 }
 RANDOM_OFFSET_LIMIT_DEG = 3.0
+WORN_OFFSET_LIMIT_DEG = 4.0
+WORN_BACKLASH_DEG = 1.2
+WORN_NOISE_DEG = 0.4
+WORN_HEAD_OFFSET_DEG = 1.5
+"""A "worn" robot (issue 13): an old NAO whose joints have drifted from their factory zero (random offsets up
+to ±4°), whose gears have play (1.2°) and whose moves scatter (0.4° a move), with its head's joints off by
+up to ±1.5° (at least; [robot.body] head_offset_deg may say more). Like the random profile, seeded."""
 RANDOM_OFFSET_STREAM = 0x0FF5E7
 """Mixed into the scenario seed so the random offsets do not repeat another seeded draw."""
 HEAD_OFFSET_STREAM = 0x4EAD
@@ -81,12 +88,14 @@ class Imprecision:
     @property
     def backlash(self) -> float:
         """Radians."""
-        return math.radians(self._or_profile(self.backlash_deg, PROFILE_BACKLASH_DEG))
+        return math.radians(self._or_profile(self.backlash_deg, WORN_BACKLASH_DEG if self.profile == "worn"
+                                             else PROFILE_BACKLASH_DEG))
 
     @property
     def noise(self) -> float:
         """Radians (standard deviation per move)."""
-        return math.radians(self._or_profile(self.noise_deg, PROFILE_NOISE_DEG))
+        return math.radians(self._or_profile(self.noise_deg, WORN_NOISE_DEG if self.profile == "worn"
+                                             else PROFILE_NOISE_DEG))
 
     def _or_profile(self, value: float | None, profile_value: float) -> float:
         if value is not None:
@@ -97,16 +106,19 @@ class Imprecision:
 def resolve_offsets(imprecision: Imprecision, seed: int) -> dict[str, float]:
     """Calibration offset of every arm joint (and of any head joint named in offsets_deg), radians.
     The true joint angle is the encoder angle plus this."""
-    if imprecision.profile == "random":
+    if imprecision.profile in ("random", "worn"):
+        limit = WORN_OFFSET_LIMIT_DEG if imprecision.profile == "worn" else RANDOM_OFFSET_LIMIT_DEG
         rng = np.random.default_rng([seed, RANDOM_OFFSET_STREAM])
-        draws = rng.uniform(-RANDOM_OFFSET_LIMIT_DEG, RANDOM_OFFSET_LIMIT_DEG, len(ARM_JOINT_NAMES))
+        draws = rng.uniform(-limit, limit, len(ARM_JOINT_NAMES))
         degrees = {n: float(d) for n, d in zip(ARM_JOINT_NAMES, draws, strict=True)}
     else:
         table = PROFILE_OFFSETS_DEG.get(imprecision.profile, {})
         degrees = {n: table.get(n, 0.0) for n in ARM_JOINT_NAMES}
-    if imprecision.body.head_offset_deg > 0.0:
-        limit = imprecision.body.head_offset_deg
-        head = np.random.default_rng([seed, HEAD_OFFSET_STREAM]).uniform(-limit, limit, len(HEAD_JOINTS))
+    head_limit = imprecision.body.head_offset_deg
+    if imprecision.profile == "worn":
+        head_limit = max(head_limit, WORN_HEAD_OFFSET_DEG)
+    if head_limit > 0.0:
+        head = np.random.default_rng([seed, HEAD_OFFSET_STREAM]).uniform(-head_limit, head_limit, len(HEAD_JOINTS))
         degrees.update({n: float(d) for n, d in zip(HEAD_JOINTS, head, strict=True)})
     degrees.update(imprecision.offsets_deg)
     return {n: math.radians(d) for n, d in degrees.items()}
