@@ -5,6 +5,7 @@ helper: the performer itself only sees and hears)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -259,3 +260,34 @@ def test_after_a_pause_a_strike_whose_arm_no_longer_reaches_its_bar_is_named_not
     lost = out_of_reach(plan, timing)  # type: ignore[arg-type]
     assert [p.note for p in lost] == [plan[5].note] == ["A5"]
     assert out_of_reach(plan[:5], timing) == []  # type: ignore[arg-type]
+
+
+def test_after_a_pause_a_bar_its_arm_no_longer_reaches_goes_to_the_other_arm() -> None:
+    """Found in the lab with grips turned by up to 10 degrees: after a re-servo the left arm no longer reached
+    G5 and the song stopped with 22 notes to go. The rest is planned again for the arms as they are; the notes
+    and their times stay, the arm changes; when the new plan is other notes, or no arm reaches, it says so."""
+    from types import SimpleNamespace
+
+    from nao_guide.core.player import Unplayable, plan_song
+    from nao_guide.performer.schedule import rest_for
+
+    song = parse_song("X:1\nT:t\nL:1/4\nK:C\nC D E F | G A B c | G E G E |]\n")
+    plan = plan_song(song)
+    g5 = [p for p in plan if p.note == "G5"]
+    assert {p.side for p in g5} == {Side.LEFT}
+    reached = {(p.side, p.bar) for p in plan if p.note != "G5"} | {(Side.RIGHT, g5[0].bar)}
+    timing = SimpleNamespace(covers=lambda side, bar: (side, bar) in reached)
+    fresh = [replace(p, side=Side.RIGHT) if p.note == "G5" else p for p in plan]
+    rest, lost = rest_for(plan, 6, timing, lambda _t, _m: fresh, [])  # type: ignore[arg-type]
+    assert lost == [] and rest[:6] == plan[:6] and rest[6:] == fresh[6:]
+    assert [p.side for p in rest[6:] if p.note == "G5"] == [Side.RIGHT] * 2
+
+    other = [replace(p, time=p.time + 0.1) for p in fresh]  # not the same notes at the same times
+    rest, lost = rest_for(plan, 6, timing, lambda _t, _m: other, [])  # type: ignore[arg-type]
+    assert rest == plan and [p.note for p in lost] == ["G5", "G5"]
+
+    def unplayable(_t: object, _m: object) -> list[object]:
+        raise Unplayable(song, 4, "no arm reaches G5", "place the instrument nearer")
+
+    rest, lost = rest_for(plan, 6, timing, unplayable, [])  # type: ignore[arg-type]
+    assert rest == plan and len(lost) == 2

@@ -10,10 +10,10 @@ from contextlib import nullcontext
 
 import numpy as np
 
-from nao_guide.core.frames import apply, planar_yaw
+from nao_guide.core.frames import planar_yaw
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import BarTarget, ReachTable, bar_targets, load_reach_table
-from nao_guide.core.kinematics.bar_move import BarSurface, Head
+from nao_guide.core.kinematics.bar_move import BarSurface, Head, bar_surfaces
 from nao_guide.core.music.bar_sounds import BarSounds
 from nao_guide.core.music.listening import learn_bar_sounds
 from nao_guide.core.music.song import Song
@@ -52,9 +52,10 @@ from nao_guide.performer.recovery import Recovery, moved_since
 from nao_guide.performer.schedule import (
     Pause,
     PlayTiming,
+    Replan,
     arm_of_bar,
     expected_contact,
-    out_of_reach,
+    rest_for,
     schedule,
     shift,
 )
@@ -262,11 +263,8 @@ class Performer:
                           self.config.moves)
 
     def _bar_surfaces(self) -> list[BarSurface]:
-        """The bars' tops where the instrument was perceived, as moves must clear them."""
-        T = self.T_torso_instrument
-        assert T is not None
-        return [BarSurface(apply(T, self.instrument.sweet_spot(b.index)), T[:3, 2].copy(), T[:3, 0].copy(),
-                           0.5 * b.width) for b in self.instrument.bars]
+        assert self.T_torso_instrument is not None
+        return bar_surfaces(self.T_torso_instrument, self.instrument)
 
     def _travel(self, goals: Mapping[Side, np.ndarray], heads: Mapping[Side, Head], speed: float,
                 minimum: float, head_yaw: float | None = None) -> list[str]:
@@ -371,9 +369,12 @@ class Performer:
         bpm = report.tempo
         targets = self.targets()
         timing = self._timing(targets)
-        try:
-            plan = plan_song(song, self.instrument, tempo=tempo,
+        def replan(targets: Sequence[BarTarget], timing: PlayTiming) -> list[PlannedStrike]:
+            return plan_song(song, self.instrument, tempo=tempo,
                              arm_of_bar=arm_of_bar(targets, self.config.servo.beyond_middle), timing=timing)
+
+        try:
+            plan = replan(targets, timing)
         except Unplayable:
             self.safe_pose()
             raise
@@ -381,7 +382,7 @@ class Performer:
         report.notes = [NotePlayed(p, i, math.nan) for i, p in enumerate(plan)]
         self._tell(Status(self.robot.time(), f"playing {report.title} at {bpm:g} beats a minute: "
                           f"{len(plan)} strikes"))
-        if self._play_all(plan, targets, timing, report, learning):
+        if self._play_all(plan, targets, timing, report, replan, learning):
             self.motion.wait_until(self.robot.time() + LAST_NOTE_RING)
             report.completed = True
             checked = self.ear is not None and self.config.listen and self.bar_sounds is not None
@@ -389,8 +390,9 @@ class Performer:
         self.safe_pose()
 
     def _play_all(self, plan: Sequence[PlannedStrike], targets: tuple[BarTarget, ...], timing: PlayTiming,
-                  report: PerformanceReport, learning: list[Strike] | None = None) -> bool:
-        """Play the plan, pausing and recovering as needed; False if it could not recover from a pause."""
+                  report: PerformanceReport, replan: Replan, learning: list[Strike] | None = None) -> bool:
+        """Play the plan, pausing and recovering as needed (`replan`: the song planned again for the arms as
+        they are after a pause); False if it could not recover from a pause."""
         listening = Listening(self.robot, self.ear, self.instrument, self.config, self.servo_enabled, self._tell,
                               self.bar_sounds, learning)
         index = 0
@@ -406,11 +408,13 @@ class Performer:
                     report.messages.append(pause.why)
                     return False
                 targets, timing = recovered
-                lost = out_of_reach(plan[index:], timing)
+                plan, lost = rest_for(plan, index, timing, replan, targets)
                 if lost:  # the song was planned for arms that reached these bars before the pause
                     report.messages.append(f"after the pause the {lost[0].side.value} arm cannot reach "
                                            f"{lost[0].note} any more: the song stops there")
                     return False
+                for note in report.notes[index:]:
+                    note.planned = plan[note.index]
                 self._tell(Resumed(self.robot.time(), f"going on from note {index + 1} of {len(plan)}", index=index,
                                    total=len(plan)))
         self.doubted |= {side for side, misses in listening.misses.items() if misses}

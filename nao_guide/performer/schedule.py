@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -13,7 +13,7 @@ from nao_guide.core import nao_model as nm
 from nao_guide.core.kinematics import DEFAULT_STRIKE, BarTarget, merge_strikes
 from nao_guide.core.kinematics.bar_move import BarMove, BarSurface, Head, MoveConfig, plan_bar_move
 from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
-from nao_guide.core.player import PlannedStrike, TargetTiming, arm_steps
+from nao_guide.core.player import PlannedStrike, TargetTiming, TooFast, Unplayable, arm_steps
 from nao_guide.core.servo import ArmEstimate, playable_bars
 
 ActionKind = Literal["move", "strike", "listen"]
@@ -103,6 +103,31 @@ def out_of_reach(plan: Sequence[PlannedStrike], timing: PlayTiming) -> list[Plan
     """The strikes of `plan` whose arm cannot play their bar with `timing`'s targets: after a pause the
     instrument is perceived anew and an arm may no longer reach a bar the plan gave it."""
     return [p for p in plan if not timing.covers(p.side, p.bar)]
+
+
+Replan = Callable[[Sequence[BarTarget], PlayTiming], list[PlannedStrike]]
+"""The song planned again for other targets and timing (raises Unplayable / TooFast as plan_song does)."""
+
+
+def rest_for(plan: Sequence[PlannedStrike], index: int, timing: PlayTiming, replan: Replan,
+             targets: Sequence[BarTarget]) -> tuple[list[PlannedStrike], list[PlannedStrike]]:
+    """After a pause: the plan to go on with from `index`, and the strikes of it no arm can play. When an
+    arm no longer reaches a bar the plan gave it, the song is planned again for the arms as they are now,
+    and its strikes from `index` on are taken if they are the same notes at the same times (the other arm
+    may take a bar); otherwise the plan stays, with what it cannot play."""
+    lost = out_of_reach(plan[index:], timing)
+    if not lost:
+        return list(plan), []
+    try:
+        fresh = replan(targets, timing)
+    except (Unplayable, TooFast):
+        return list(plan), lost
+    same = len(fresh) == len(plan) and all((a.time, a.event, a.note) == (b.time, b.event, b.note)
+                                           for a, b in zip(plan[index:], fresh[index:], strict=True))
+    if not same:
+        return list(plan), lost
+    rest = [*plan[:index], *fresh[index:]]
+    return rest, out_of_reach(rest[index:], timing)
 
 
 def expected_contact(target: BarTarget, side: Side, estimate: ArmEstimate) -> float:
@@ -200,5 +225,5 @@ def arm_of_bar(targets: Sequence[BarTarget], beyond_middle: int) -> dict[int, tu
     return {t.index: tuple(s for s in t.sides if t.index in allowed[s]) or tuple(t.sides) for t in targets}
 
 
-__all__ = ["ACTION_ORDER", "Action", "ActionKind", "Pause", "PlayTiming", "arm_of_bar", "expected_contact",
-           "merge_chords", "position", "schedule", "shift"]
+__all__ = ["ACTION_ORDER", "Action", "ActionKind", "Pause", "PlayTiming", "Replan", "arm_of_bar", "expected_contact",
+           "merge_chords", "out_of_reach", "position", "rest_for", "schedule", "shift"]

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from nao_guide.core import nao_model as nm
+from nao_guide.core.frames import apply
+from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics.servo_model import ServoModel
 from nao_guide.core.kinematics.trajectory import Trajectory
 
@@ -57,6 +59,13 @@ class BarSurface:
     across: np.ndarray
     """Unit vector along the row of bars (across this bar)."""
     half_width: float
+
+
+def bar_surfaces(T_torso_instrument: np.ndarray, instrument: Instrument) -> list[BarSurface]:
+    """Every bar's top where the instrument stands (T_torso_instrument), as moves must clear them."""
+    T = T_torso_instrument
+    return [BarSurface(apply(T, instrument.sweet_spot(b.index)), T[:3, 2].copy(), T[:3, 0].copy(), 0.5 * b.width)
+            for b in instrument.bars]
 
 
 @dataclass(frozen=True)
@@ -234,5 +243,5 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
     return best
 
 
-__all__ = ["ARM_SERVOS", "DEFAULT_MOVE", "BarMove", "BarSurface", "MoveConfig", "clearance", "follow",
+__all__ = ["ARM_SERVOS", "DEFAULT_MOVE", "BarMove", "BarSurface", "MoveConfig", "bar_surfaces", "clearance", "follow",
            "lift_by_shoulder", "plan_bar_move"]
