@@ -142,7 +142,8 @@ def run_moved_benchmark(trials: int, seed: int = 0, conditions: Conditions | Non
         t = moved_trial(i, seed, knowledge, conditions)
         done.append(t)
         if progress is not None:
-            seen = f"caught after {t['seen_after_s']} s" if t["caught"] else "NOT caught"
+            seen = (f"caught after {t['seen_after_s']} s" if t["caught"] else "NOT caught" if t["pushed"]
+                    else "not pushed: the robot did not get ready to play")
             progress(f"trial {i} ({t['profile']}, {t['lighting']}): pushed {t['push_mm']} mm, {t['turn_deg']:+} deg "
                      f"-> {seen}; {t['false_alarms']} false alarm(s); {t['looks_found']}/{t['looks']} looks")
     result = summarize(done, seed)
