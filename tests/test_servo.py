@@ -147,6 +147,16 @@ def test_servo_without_correction_is_far_off(table, instrument) -> None:  # type
     assert np.median(misses) > 0.01
 
 
+def test_a_worn_robot_holding_its_beaters_within_the_limits_is_not_asked_to_regrip(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """Offsets of 4° a joint, a beater slid 25 mm and its head swung 27 mm each way by 10° of turn and tilt:
+    within what the robot must play with (issue 13), so it servoes instead of asking for the beater again."""
+    world = {Side.LEFT: truth(Side.LEFT, (4.0, -4.0, 4.0, -4.0, 4.0), (27.0, 25.0, -27.0)),
+             Side.RIGHT: truth(Side.RIGHT, (-4.0, 4.0, -4.0, 4.0, -4.0), (-27.0, -25.0, 27.0))}
+    servo = VisualServo(ACCEPTED.nominal_pose(), instrument, CALIBRATION, table)
+    result, _ = run(servo, world)
+    assert {s: r.status for s, r in result.reports.items()} == dict.fromkeys(SIDES, ArmStatus.OK)
+
+
 def test_a_beater_held_far_off_is_to_be_placed_again(table, instrument) -> None:  # type: ignore[no-untyped-def]
     world = dict(TRUE_ARMS)
     world[Side.LEFT] = truth(Side.LEFT, (0, 0, 0, 0, 0), (0.0, 55.0, 0.0))  # slid 55 mm along the stick

@@ -69,10 +69,14 @@ class ServoConfig:
     """Expected size of the head's offset in the hand (m, one sigma): a beater held 2.5 cm off."""
     gauss_newton_steps: int = 6
     """Gauss-Newton iterations of a fit at most (it stops sooner once a step is negligible)."""
-    regrip_offset: float = 0.050
-    """A head this far (m) from where the model puts it means the beater is held wrong: ask again. The
-    robots' calibration moves it by up to about 15 mm; a beater slid 25 mm along the stick and turned 5
-    degrees adds about 30 mm."""
+    regrip_offset: float = 0.080
+    """A head this far (m) from where the model puts it means the beater is held wrong: ask again. A worn
+    robot's calibration (±4° a joint) moves it by up to about 30 mm; a beater slid 25 mm along the stick,
+    turned and tilted by 10° adds up to about 50 mm (the 160 mm stick swings its head 28 mm for each 10°).
+    At 50 mm a worn robot holding its beater within those limits was asked to regrip it ..."""
+    regrip_along: float = 0.045
+    """... and a head this far (m) along the stick from where the model puts it is a beater slid too far in
+    or out (25 mm of grip, and what a worn robot's calibration adds along the stick)."""
     slip_distance: float = 0.008
     """A head seen this far from where the estimate puts it (while hovering) has slipped in the hand."""
     search_radius: float = 0.035

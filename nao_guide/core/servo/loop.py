@@ -357,14 +357,14 @@ class VisualServo:
                 continue
             q = arm.estimate.observations[0].q
             offset = arm.estimate.head(q) - arm_model(side).head(q)
-            if float(np.linalg.norm(offset)) > self.config.regrip_offset:
-                pose = arm_model(side).pose(q)
-                along = float(offset @ pose.stick) * MM_PER_M
-                if abs(along) > ALONG_THE_STICK * np.linalg.norm(offset) * MM_PER_M:
+            along = float(offset @ arm_model(side).pose(q).stick)
+            off = float(np.linalg.norm(offset))
+            if abs(along) > self.config.regrip_along or off > self.config.regrip_offset:
+                if abs(along) > ALONG_THE_STICK * off:
                     arm.message = ServoMessage("regrip", side, "too_far_out" if along > 0 else "too_far_in",
-                                               abs(along))
+                                               abs(along) * MM_PER_M)
                 else:
-                    arm.message = ServoMessage("regrip", side, "off", float(np.linalg.norm(offset) * MM_PER_M))
+                    arm.message = ServoMessage("regrip", side, "off", off * MM_PER_M)
                 arm.status = ArmStatus.REGRIP
 
     def result(self) -> ServoResult:
