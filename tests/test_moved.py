@@ -63,6 +63,22 @@ def test_the_place_is_the_looks_own_not_the_targeted_pose() -> None:
     assert not w.seen(look(6, 0.003)) and w.seen(look(7, 0.003))
 
 
+def test_a_push_between_the_first_looks_is_caught() -> None:
+    """The place is the first look's until more agree: a push right after it is not taken into the place."""
+    w = watch()
+    assert not w.seen(look(0))
+    assert not w.seen(look(1, 0.003))
+    assert w.seen(look(2, 0.003))
+
+
+def test_one_bad_first_look_is_not_the_place() -> None:
+    """A first look 8 mm off the targeted pose (a beater in front) is not taken as the place, nor a move."""
+    w = watch()
+    assert not w.seen(look(0, 0.008))
+    assert not any(w.seen(look(k, 0.0003)) for k in range(1, 8))
+    assert w.place is not None and abs(w.place[0] - PLACE[0]) < 0.0005
+
+
 def test_a_push_before_the_place_is_set_is_caught_against_the_targeted_pose() -> None:
     w = watch()
     assert not w.seen(look(0, 0.008))

@@ -10,8 +10,8 @@ from: the camera's pose on the head and the head's joints are off by a few milli
 same in every look while the head is still, and comparing looks with looks takes that away. The first
 looks set the instrument's place while playing (their median); a move is a shift of the place, or a turn,
 seen in several looks in a row (one look can be spoilt by a beater in front of the bars, a blurred frame or
-the torso swaying after a stroke). The place the bars were targeted from is still checked, with a wider
-tolerance, so that a move before the first looks is caught too.
+the torso swaying after a stroke). The first look is checked against the place the bars were targeted
+from, with a wider tolerance, so that a move before it is caught too.
 """
 
 from __future__ import annotations
@@ -48,11 +48,12 @@ class WatchConfig:
     looks: int = 2
     """... in this many looks in a row."""
     reference_looks: int = 3
-    """Looks whose median is the instrument's place while playing."""
+    """The instrument's place while playing is the first look's, then the median of the first this many
+    (each within `distance` and `yaw` of the place so far)."""
     targeted_distance: float = 0.006
     targeted_yaw: float = math.radians(2.0)
-    """The place while playing may be this far from, or turned this much from, where the bars were targeted
-    (the servo's looks were taken with the head turned, the place while playing with it straight)."""
+    """The first look may be this far from, or turned this much from, where the bars were targeted (found
+    with the arms down: raised, they lean the torso by a millimetre or two)."""
     track_cost: float = 0.03
     detect_cost: float = 0.3
     """What following the instrument on a frame, and finding it on one, are taken to cost before they have
@@ -98,14 +99,14 @@ class MoveWatch:
             return False  # an arm in front of the bars is not a reason to stop
         pose, c = _pose(det.T_torso_instrument), self.config
         if self._place is None:
-            self._seen.append(pose)
             shift, turn = _apart(pose, _pose(self.T_targeted))
             far = shift > c.targeted_distance or turn > c.targeted_yaw
-            if len(self._seen) >= c.reference_looks:
-                self._place = np.median(np.array(self._seen), axis=0)
         else:
             shift, turn = _apart(pose, self._place)
             far = shift > c.distance or turn > c.yaw
+        if not far and len(self._seen) < c.reference_looks:  # the place: the median of the first looks
+            self._seen.append(pose)
+            self._place = np.median(np.array(self._seen), axis=0)
         self._beyond = self._beyond + 1 if far else 0
         glance = Glance(det.time, True, shift, turn, det.mode, moved=self._beyond >= c.looks)
         self.glances.append(glance)

@@ -369,6 +369,7 @@ class Performer:
         bpm = report.tempo
         targets = self.targets()
         timing = self._timing(targets)
+
         def replan(targets: Sequence[BarTarget], timing: PlayTiming) -> list[PlannedStrike]:
             return plan_song(song, self.instrument, tempo=tempo,
                              arm_of_bar=arm_of_bar(targets, self.config.servo.beyond_middle), timing=timing)
