@@ -37,12 +37,13 @@ class SimPendingImage:
 
     def _expose(self) -> None:
         self._state = (self.sim.snapshot(), self.sim.encoder_angles(nm.HEAD_JOINTS))
+        self.exposure = self.sim.time  # the world's step at or just after the frame's time
 
     def ready(self) -> bool:
-        return self.sim.time >= self.delivery
+        return self._state is not None and self.sim.time >= self.delivery
 
     def take(self) -> CameraImage:
-        self.sim.advance_to(self.delivery)
+        self.sim.advance_to(max(self.delivery, self.exposure))
         assert self._state is not None, "the world passed the exposure without its alarm"
         state, (yaw, pitch) = self._state
         return CameraImage(self.sim.render_camera(state), self.exposure, T_torso_camera(float(yaw), float(pitch)))
