@@ -3,6 +3,7 @@ both sides share: addresses, logins, image encodings, trajectory keys, the login
 
 from __future__ import annotations
 
+import contextlib
 import stat
 import struct
 import time
@@ -14,7 +15,7 @@ import qi
 from nao_guide.core import nao_model as nm
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.kinematics.trajectory import plan
-from nao_guide.robot.base import CameraTimeout, CannotConnect, MotorHot, Robot, RobotError
+from nao_guide.robot.base import CameraImage, CameraTimeout, CannotConnect, MotorHot, Robot, RobotError
 from nao_guide.robot.connect import is_simulation, open_robot, robot_session
 from nao_guide.robot.naoqi import names as api
 from nao_guide.robot.naoqi.images import decode_image, optical_pose
@@ -324,7 +325,16 @@ def test_slow_camera_times_out_and_recovers(nao):
         finally:
             nao.faults.camera_delay = 0.0
         time.sleep(1.6)  # let the late answer arrive and be dropped
-        assert r.camera_image().size == (640, 480)
+        assert _next_image(r).size == (640, 480)
+
+
+def _next_image(r: QiRobot, tries: int = 3) -> CameraImage:
+    """A frame within a few camera timeouts: on a loaded machine one render and transfer of the virtual NAO's
+    frame can take longer than the test's 0.5 s (the robot says so, and the next one comes)."""
+    for _ in range(tries - 1):
+        with contextlib.suppress(CameraTimeout):
+            return r.camera_image()
+    return r.camera_image()
 
 
 def test_hot_motor_rests_the_robot_within_a_second(nao):

@@ -231,13 +231,9 @@ class QiRobot:
         s = self.settings
         deadline = time.monotonic() + s.camera_timeout
         while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise CameraTimeout(f"the camera sent no image within {s.camera_timeout:.1f} s: the network is slow "
-                                    "or the robot is busy. Move the Wi-Fi router closer, or use a cable.")
             self._check()
             try:
-                img = wait_for(future, remaining)
+                img = wait_for(future, max(deadline - time.monotonic(), 0.0))
             except CallFailed as exc:
                 if not exc.timed_out:
                     self._failed("ALVideoDevice", "getImageRemote", exc.text)
@@ -245,6 +241,9 @@ class QiRobot:
             received = time.monotonic()
             if img is not None and len(img) >= 7:
                 break
+            if received >= deadline:  # no new request then: it would only queue behind the late one
+                raise CameraTimeout(f"the camera sent no image within {s.camera_timeout:.1f} s: the network is slow "
+                                    "or the robot is busy. Move the Wi-Fi router closer, or use a cable.")
             future = self._services["ALVideoDevice"].getImageRemote(handle, _async=True)
         width, height, layers, colour_space, sec, usec, data = img[:7]
         bgr = decode_image(int(width), int(height), int(layers), int(colour_space), data)
