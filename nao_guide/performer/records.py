@@ -65,8 +65,6 @@ class PlayConfig:
     """Watch the instrument while playing, and pause when it has moved ..."""
     moved: WatchConfig = DEFAULT_WATCH
     """... as this says (performer/moved.py)."""
-    look_cost: float = 0.08
-    """What a look is taken to cost before one has been timed (robot time)."""
     wait_for_instrument: float = 60.0
     """How long to wait for a person to put the instrument back before giving up."""
     perceive_frames: int = 6

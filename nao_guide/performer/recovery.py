@@ -54,7 +54,6 @@ class Recovery:
                 self.say("put_back")
                 asked = True
             self.motion.wait_until(robot.time() + PUT_BACK_POLL)
-        self.eyes.tracker.reset()
         return True
 
     def slipped(self, servo: VisualServo, estimates: Mapping[Side, ArmEstimate], bars: Sequence[BarSurface],

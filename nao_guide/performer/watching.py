@@ -1,5 +1,5 @@
-"""The performer's eyes: camera frames (their cost timed, so that looks while playing fit into the gaps
-between strikes), the instrument followed while playing, and the beater heads found on a frame."""
+"""The performer's eyes: camera frames for perceiving and servoing, and the beater heads found on a frame
+(the instrument watched while playing is performer/moved.py's)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ import numpy as np
 from nao_guide.core.nao_model import Side
 from nao_guide.core.vision.beater import BeaterDetectorConfig, BeaterMethod, HeadSighting, detect_heads
 from nao_guide.core.vision.detector import InstrumentDetector
-from nao_guide.core.vision.tracking import InstrumentTracker
 from nao_guide.performer.records import PlayConfig
 from nao_guide.robot.base import CameraImage, Robot
 
@@ -25,15 +24,9 @@ class Eyes:
         self.robot = robot
         self.calibration = detector.calibration
         self.config = config
-        self.tracker = InstrumentTracker(detector)
-        self.look_cost = config.look_cost
-        """The longest a look has taken (robot time), at least the configured `look_cost`."""
 
     def look(self) -> CameraImage:
-        t0 = self.robot.time()
-        image = self.robot.camera_image()
-        self.look_cost = max(self.look_cost, self.robot.time() - t0)
-        return image
+        return self.robot.camera_image()
 
     def heads(self, image: CameraImage, expected: Mapping[Side, np.ndarray], others: Mapping[Side, np.ndarray],
               search_radius: float, on_heads: HeadsSeen | None = None, method: BeaterMethod | None = None
