@@ -87,6 +87,9 @@ class MoveWatch:
     _place: np.ndarray | None = None
     _beyond: int = 0
 
+    def __post_init__(self) -> None:
+        self._targeted = _pose(self.T_targeted)
+
     @property
     def place(self) -> np.ndarray | None:
         """The instrument's place while playing (x, y, yaw in the torso frame), once the first looks set it."""
@@ -99,7 +102,7 @@ class MoveWatch:
             return False  # an arm in front of the bars is not a reason to stop
         pose, c = _pose(det.T_torso_instrument), self.config
         if self._place is None:
-            shift, turn = _apart(pose, _pose(self.T_targeted))
+            shift, turn = _apart(pose, self._targeted)
             far = shift > c.targeted_distance or turn > c.targeted_yaw
         else:
             shift, turn = _apart(pose, self._place)

@@ -88,19 +88,17 @@ class Imprecision:
     @property
     def backlash(self) -> float:
         """Radians."""
-        return math.radians(self._or_profile(self.backlash_deg, WORN_BACKLASH_DEG if self.profile == "worn"
-                                             else PROFILE_BACKLASH_DEG))
+        return math.radians(self._or_profile(self.backlash_deg, PROFILE_BACKLASH_DEG, WORN_BACKLASH_DEG))
 
     @property
     def noise(self) -> float:
         """Radians (standard deviation per move)."""
-        return math.radians(self._or_profile(self.noise_deg, WORN_NOISE_DEG if self.profile == "worn"
-                                             else PROFILE_NOISE_DEG))
+        return math.radians(self._or_profile(self.noise_deg, PROFILE_NOISE_DEG, WORN_NOISE_DEG))
 
-    def _or_profile(self, value: float | None, profile_value: float) -> float:
+    def _or_profile(self, value: float | None, profile_value: float, worn_value: float) -> float:
         if value is not None:
             return value
-        return 0.0 if self.profile == "none" else profile_value
+        return {"none": 0.0, "worn": worn_value}.get(self.profile, profile_value)
 
 
 def resolve_offsets(imprecision: Imprecision, seed: int) -> dict[str, float]:
