@@ -116,6 +116,13 @@ class MoveWatch:
         return glance.moved
 
 
+def same_place(T_a: np.ndarray, T_b: np.ndarray, config: WatchConfig = DEFAULT_WATCH) -> bool:
+    """Two perceptions of the instrument as close as one perception scatters from the next with the head
+    moved between them (the tolerance of the first look while playing): the instrument has not moved."""
+    shift, turn = _apart(_pose(T_a), _pose(T_b))
+    return shift <= config.targeted_distance and turn <= config.targeted_yaw
+
+
 def _pose(T: np.ndarray) -> np.ndarray:
     """(x, y, yaw) of an instrument pose in the torso frame."""
     return np.array([T[0, 3], T[1, 3], planar_yaw(T)])
@@ -169,4 +176,4 @@ class Lookout:
         return det
 
 
-__all__ = ["DEFAULT_WATCH", "INSTRUMENT_MOVED", "Glance", "Lookout", "MoveWatch", "WatchConfig"]
+__all__ = ["DEFAULT_WATCH", "INSTRUMENT_MOVED", "Glance", "Lookout", "MoveWatch", "WatchConfig", "same_place"]

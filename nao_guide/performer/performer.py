@@ -12,7 +12,7 @@ import numpy as np
 
 from nao_guide.core.frames import planar_yaw
 from nao_guide.core.instrument import Instrument
-from nao_guide.core.kinematics import BarTarget, ReachTable, bar_targets, load_reach_table
+from nao_guide.core.kinematics import BarTarget, ReachTable, load_reach_table
 from nao_guide.core.kinematics.bar_move import BarSurface, Head, bar_surfaces
 from nao_guide.core.music.bar_sounds import BarSounds
 from nao_guide.core.music.listening import learn_bar_sounds
@@ -38,7 +38,7 @@ from nao_guide.performer.events import (
 )
 from nao_guide.performer.listening import Listening, Strike, tuning_piece
 from nao_guide.performer.motion import Motion
-from nao_guide.performer.moved import INSTRUMENT_MOVED, Glance, Lookout, MoveWatch
+from nao_guide.performer.moved import INSTRUMENT_MOVED, Glance, Lookout, MoveWatch, same_place
 from nao_guide.performer.records import (
     DEFAULT_PLAY,
     Ear,
@@ -183,8 +183,10 @@ class Performer:
             last = det
             if det.found and det.T_torso_instrument is not None:
                 T = det.T_torso_instrument
-                inside = self.region.contains(T) or (self.region.near(T) and all(
-                    t.sides for t in bar_targets(T, self.instrument, table=self.table)))
+                inside = self.region.contains(T) or (self.region.near(T) and all(t.sides for t in self._targets_at(T)))
+                if not inside and self.T_torso_instrument is not None and same_place(T, self.T_torso_instrument,
+                                                                                     self.config.moved):
+                    T, inside = self.T_torso_instrument, True  # found again where it was playable
                 x, y, _ = T[:3, 3]
                 where = (f"{x * 1000:.0f} mm ahead, {y * 1000:+.0f} mm to the side, turned "
                          f"{math.degrees(planar_yaw(T)):+.1f} degrees")
@@ -231,8 +233,12 @@ class Performer:
         result = step
         self.motion.head_straight()
         self.servo_result = result
-        for side, estimate in result.usable().items():
-            self.estimates[side] = estimate
+        usable = result.usable()
+        for side in sides:  # what this servo learnt, or nothing (a stale estimate must not aim the arm)
+            if side in usable:
+                self.estimates[side] = usable[side]
+            else:
+                self.estimates.pop(side, None)
         for side, report in result.reports.items():
             described = self.estimates[side].describe() if side in self.estimates else "no estimate"
             self._tell(ServoProgress(self.robot.time(), f"{side.value} beater: {report.status.value} after "
@@ -248,9 +254,13 @@ class Performer:
     def targets(self) -> tuple[BarTarget, ...]:
         """Every bar's target where the instrument stands, with the servo's corrections (if servoing)."""
         assert self.T_torso_instrument is not None
+        return self._targets_at(self.T_torso_instrument)
+
+    def _targets_at(self, T: np.ndarray) -> tuple[BarTarget, ...]:
+        """Every bar's target for the instrument at `T`, with the servo's corrections (if servoing)."""
         estimates: dict[Side, ArmEstimate | None] = (
             {s: self.estimates.get(s) for s in SIDES} if self.servo_enabled else dict.fromkeys(SIDES))
-        return corrected_targets(self.T_torso_instrument, self.instrument, estimates, self.table,
+        return corrected_targets(T, self.instrument, estimates, self.table,
                                  hover_height=self.config.hover_height, lower_by=self.config.lower_by)
 
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
@@ -291,8 +301,6 @@ class Performer:
         if self.servo_enabled and self.doubted:
             sides = [s for s in SIDES if s in self.doubted]
             self.doubted.clear()
-            for side in sides:
-                self.estimates.pop(side, None)
             if report is not None:
                 report.reservos += 1
             which = " and ".join(s.value for s in sides)
@@ -469,13 +477,13 @@ class Performer:
             return None
         assert self.T_torso_instrument is not None
         if self.servo_enabled:
-            sides = list(pause.reservo)
+            sides = list(pause.reservo)  # missed notes: servo again from what the session has seen
             if moved_since(old, self.T_torso_instrument) and not sides:
                 sides = self._slipped()
+                for s in sides:  # a beater that slipped starts afresh
+                    self.estimates.pop(s, None)
             if sides:
                 report.reservos += 1
-                for s in sides:
-                    self.estimates.pop(s, None)
                 result = self.servo(sides)
                 if not result.ok:
                     report.messages.extend(servo_words(self.lang, m) for m in result.messages)

@@ -60,9 +60,20 @@ class ServoConfig:
     """Noise of a head's centre in the image (px, one axis)."""
     rho_sigma: float = 0.45
     """Noise of its apparent radius (px)."""
-    motor_sigma: float = 0.0008
+    motor_sigma: float = 0.0018
     """How far the head lands from one move to the next for the same command (m, per axis): the joints'
-    backlash and noise, which no correction removes."""
+    backlash and noise, which no correction removes. Measured in the lab world on a worn robot (backlash
+    1.2°, noise 0.4° a move): the head of one command lands 2.1-2.4 mm apart (median, in space) from one
+    move to the next, and up to 6 mm apart approached from either side. (0.8 mm, a v5's scatter, made the fit
+    trust single looks of a worn arm and chase their scatter: joint offsets of -10° for true ones of 4°.)"""
+    camera_sigma: float = math.radians(0.3)
+    """How far the camera turns from where the head's encoders say from one look to the next (rad): the head
+    joints' own scatter; it moves the whole image, by f times this (about 3 px)."""
+    carried_inflation: float = 4.0
+    """A look carried over from an earlier servo has its covariance multiplied by this per servo (its weight
+    halves in standard deviation): it still fixes what the new looks leave open ..."""
+    max_carried: int = 2
+    """... and is dropped after this many servos."""
     joint_prior: float = math.radians(3.0)
     """Expected size of a joint's calibration offset (rad, one sigma)."""
     head_prior: float = 0.025
@@ -74,9 +85,10 @@ class ServoConfig:
     robot's calibration (±4° a joint) moves it by up to about 30 mm; a beater slid 25 mm along the stick,
     turned and tilted by 10° adds up to about 50 mm (the 160 mm stick swings its head 28 mm for each 10°).
     At 50 mm a worn robot holding its beater within those limits was asked to regrip it ..."""
-    regrip_along: float = 0.045
+    regrip_along: float = 0.050
     """... and a head this far (m) along the stick from where the model puts it is a beater slid too far in
-    or out (25 mm of grip, and what a worn robot's calibration adds along the stick)."""
+    or out: 25 mm of grip and what a worn robot's calibration adds along the stick come to 44.7 mm at the
+    corner of those limits (tests/test_servo.py), and the fit is good to a millimetre or two there."""
     slip_distance: float = 0.008
     """A head seen this far from where the estimate puts it (while hovering) has slipped in the hand."""
     search_radius: float = 0.035

@@ -67,6 +67,9 @@ class Observation:
     phase: ServoPhase
     noise_scale: float = 1.0
     """The sighting's own precision relative to a head seen whole (HeadSighting.noise_scale)."""
+    carried: int = 0
+    """Servos this look has been carried through since it was taken (0: taken in this one). An older look
+    counts for less (ServoConfig.carried_inflation): the beater may have crept in the hand since."""
 
 
 @dataclass(frozen=True)
@@ -132,9 +135,19 @@ def whitener(obs: Observation, estimate: ArmEstimate, theta: np.ndarray, calibra
     p = apply(T_cam_torso, estimate.head(obs.q, theta))
     L = feature_jacobian(p, calibration) @ T_cam_torso[:3, :3]
     k = obs.noise_scale ** 2
-    cov = config.motor_sigma ** 2 * (L @ L.T) + k * np.diag([config.pixel_sigma ** 2, config.pixel_sigma ** 2,
-                                                             config.rho_sigma ** 2])
+    turn = (0.5 * (calibration.fx + calibration.fy) * config.camera_sigma) ** 2
+    cov = config.motor_sigma ** 2 * (L @ L.T) + np.diag([turn, turn, 0.0]) + k * np.diag(
+        [config.pixel_sigma ** 2, config.pixel_sigma ** 2, config.rho_sigma ** 2])
+    cov *= config.carried_inflation ** obs.carried
     return np.linalg.inv(np.linalg.cholesky(cov))
+
+
+def carried_over(estimate: ArmEstimate, config: ServoConfig = DEFAULT_SERVO) -> ArmEstimate:
+    """The estimate as a new servo starts from it: its looks kept, each counted one servo older (those
+    older than `max_carried` dropped), so what the session has seen still pins the offsets down."""
+    kept = tuple(replace(o, carried=o.carried + 1) for o in estimate.observations
+                 if o.carried < config.max_carried)
+    return replace(estimate, observations=kept)
 
 
 def fit(estimate: ArmEstimate, calibration: Calibration, config: ServoConfig = DEFAULT_SERVO) -> ArmEstimate:

@@ -15,7 +15,7 @@ from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import ReachTable, Unreachable, arm_model
 from nao_guide.core.nao_model import SIDES, Side
 from nao_guide.core.servo.config import DEFAULT_SERVO, ServoConfig, ServoPhase
-from nao_guide.core.servo.estimate import MM_PER_M, ArmEstimate, Observation, fit, plausible
+from nao_guide.core.servo.estimate import MM_PER_M, ArmEstimate, Observation, carried_over, fit, plausible
 from nao_guide.core.servo.geometry import (
     corrected_solution,
     crossing,
@@ -66,15 +66,20 @@ class VisualServo:
         self.table = table
         self.config = config
         self.sides = tuple(sides)
-        self.arms: dict[Side, ArmState] = {
-            s: ArmState(s, replace(estimates[s], observations=()) if estimates and s in estimates
-                        else ArmEstimate(s)) for s in self.sides}
+        self.arms: dict[Side, ArmState] = {s: self._arm_state(s, estimates) for s in self.sides}
         self.points = servo_bars(instrument)
         self.head_yaw = 0.0
         self._turned_for: Side | None = None
         self._camera0: np.ndarray | None = None
         """The camera pose of the last frame taken with the head straight (for the survey's view)."""
         self._survey_planned = False
+
+    def _arm_state(self, side: Side, estimates: Mapping[Side, ArmEstimate] | None) -> ArmState:
+        """An arm's state at the start: a fresh estimate, or one from earlier servos with its looks."""
+        if not estimates or side not in estimates:
+            return ArmState(side, ArmEstimate(side))
+        estimate = carried_over(estimates[side], self.config)
+        return ArmState(side, estimate, carried=len(estimate.observations))
 
     @property
     def estimates(self) -> dict[Side, ArmEstimate]:
@@ -219,6 +224,7 @@ class VisualServo:
         arm.restarts += 1
         arm.measured = None
         arm.estimate = ArmEstimate(arm.side)
+        arm.carried = 0
         arm.last_q.clear()
         if arm.status is not ArmStatus.NOT_SEEN:
             arm.status = None  # servo again over the E bar from the new estimate

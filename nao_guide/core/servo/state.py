@@ -43,7 +43,10 @@ class ArmState:
     """Survey bars still to look at."""
     survey_turned: set[int] = field(default_factory=set)
     """Survey bars seen only with the head turned toward the arm (looked at alone)."""
+    carried: int = 0
+    """Looks the estimate brought from earlier servos (the first of its observations)."""
 
     @property
     def seen(self) -> bool:
-        return bool(self.estimate.observations)
+        """Seen in this servo (looks carried over from earlier ones do not count: the beater may have moved)."""
+        return len(self.estimate.observations) > self.carried
