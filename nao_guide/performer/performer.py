@@ -12,15 +12,15 @@ import numpy as np
 
 from nao_guide.core.frames import planar_yaw
 from nao_guide.core.instrument import Instrument
-from nao_guide.core.kinematics import BarTarget, ReachTable, load_reach_table
+from nao_guide.core.kinematics import BarTarget, ReachTable, bar_targets, load_reach_table
 from nao_guide.core.kinematics.bar_move import BarSurface, Head, bar_surfaces
 from nao_guide.core.music.bar_sounds import BarSounds
 from nao_guide.core.music.listening import learn_bar_sounds
 from nao_guide.core.music.song import Song
-from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
+from nao_guide.core.nao_model import SIDES, Side
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion
 from nao_guide.core.player import PlannedStrike, Unplayable, first_bars, lead_in, plan_song
-from nao_guide.core.servo import ArmEstimate, ArmStatus, ServoResult, ServoStep, VisualServo, corrected_targets
+from nao_guide.core.servo import ArmEstimate, ServoResult, VisualServo, corrected_targets
 from nao_guide.core.servo.thesis import ThesisServo
 from nao_guide.core.vision.beater import HOUGH
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
@@ -59,6 +59,7 @@ from nao_guide.performer.schedule import (
     schedule,
     shift,
 )
+from nao_guide.performer.servoing import drive, tell_result
 from nao_guide.performer.watching import Eyes, HeadsSeen
 from nao_guide.performer.wrist import WristWatch
 from nao_guide.prompts import LANGUAGES, render, servo_words
@@ -176,6 +177,7 @@ class Performer:
     def perceive(self) -> Perception:
         """Find the instrument (arms should be clear of the view). Sets the pose the bars are targeted from."""
         last: Detection | None = None
+        self.motion.head_straight()  # from the side every later look comes from (approach.py)
         for _ in range(self.config.perceive_frames):
             self._check_stop()
             image = self.eyes.look()
@@ -183,7 +185,7 @@ class Performer:
             last = det
             if det.found and det.T_torso_instrument is not None:
                 T = det.T_torso_instrument
-                inside = self.region.contains(T) or (self.region.near(T) and all(t.sides for t in self._targets_at(T)))
+                inside = self.region.contains(T) or (self.region.near(T) and self._reaches_every_bar(T))
                 if not inside and self.T_torso_instrument is not None and same_place(T, self.T_torso_instrument,
                                                                                      self.config.moved):
                     T, inside = self.T_torso_instrument, True  # found again where it was playable
@@ -217,20 +219,9 @@ class Performer:
         method = THESIS_DETECTOR if cfg.servo_method == "thesis" else None
         self._tell(ServoProgress(self.robot.time(), f"checking my aim with the {' and '.join(s.value for s in sides)} "
                                  "beater" + ("s" if len(sides) > 1 else "")))
-        step: ServoStep | ServoResult = servo.first()
-        while isinstance(step, ServoStep):
-            heads = {s: servo.estimates[s].head for s in step.commands}
-            goals = {s: c.q for s, c in step.commands.items()}
-            self.motion.settle(self._travel(goals, heads, cfg.servo_move_speed, SERVO_MOVE_MINIMUM,
-                                            head_yaw=step.head_yaw))
-            image = self.eyes.look()
-            self.servo_looks += 1
-            expected = {s: c.expected_head for s, c in step.commands.items()}
-            others = {s: c.expected_head for s, c in step.commands.items()}
-            joints = {s: self.robot.joint_positions(arm_joint_names(s)) for s in step.commands}
-            sightings = self.eyes.heads(image, expected, others, step.search_radius, self.on_heads, method)
-            step = servo.update(step, image.T_torso_camera, sightings, joints)
-        result = step
+        result, looks = drive(servo, self.motion, self.eyes, self._travel, cfg.servo_move_speed, SERVO_MOVE_MINIMUM,
+                              self.on_heads, method)
+        self.servo_looks += looks
         self.motion.head_straight()
         self.servo_result = result
         usable = result.usable()
@@ -239,15 +230,7 @@ class Performer:
                 self.estimates[side] = usable[side]
             else:
                 self.estimates.pop(side, None)
-        for side, report in result.reports.items():
-            described = self.estimates[side].describe() if side in self.estimates else "no estimate"
-            self._tell(ServoProgress(self.robot.time(), f"{side.value} beater: {report.status.value} after "
-                                     f"{report.iterations} looks ({described})", side=side))
-        for side, report in result.reports.items():  # the details are in the servo events above
-            if report.status is ArmStatus.REGRIP:
-                self._say(f"beater_wrong.{side.value}")
-            elif report.status is ArmStatus.NOT_SEEN:
-                self._say(f"beater_lost.{side.value}")
+        tell_result(result, self.estimates, self.robot.time(), self._tell, self._say)
         return result
 
     # --- planning --------------------------------------------------------------------------------------
@@ -255,6 +238,15 @@ class Performer:
         """Every bar's target where the instrument stands, with the servo's corrections (if servoing)."""
         assert self.T_torso_instrument is not None
         return self._targets_at(self.T_torso_instrument)
+
+    def _reaches_every_bar(self, T: np.ndarray) -> bool:
+        """Whether an arm reaches every bar of the instrument at `T`: as corrected once the servo has
+        measured the arms (near the region's edge that decides it: the model's arm and the camera's own
+        error disagree with the real ones by degrees), else as modelled; before the servo has measured
+        them, an instrument near the region is taken as reachable and `prepare` decides after the servo."""
+        if not self.servo_enabled:
+            return all(t.sides for t in bar_targets(T, self.instrument, table=self.table))
+        return not self.estimates or all(t.sides for t in self._targets_at(T))
 
     def _targets_at(self, T: np.ndarray) -> tuple[BarTarget, ...]:
         """Every bar's target for the instrument at `T`, with the servo's corrections (if servoing)."""
@@ -295,6 +287,9 @@ class Performer:
         if self.servo_enabled and not all(s in self.estimates for s in SIDES):
             result = self.servo([s for s in SIDES if s not in self.estimates])
             if not result.ok:
+                return False
+            if not all(t.sides for t in self.targets()):
+                self._tell(Status(self.robot.time(), "the instrument is not where I can reach every bar"))
                 return False
         if self.ear is not None and self.config.listen and self.bar_sounds is None and not self.tunings:
             self.learn_to_hear()
