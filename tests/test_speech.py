@@ -167,7 +167,7 @@ def test_the_performer_speaks_from_the_catalogue_in_the_guide_s_language() -> No
 
     package = Path(prompts.__file__).parent / "performer"
     source = "\n".join(p.read_text(encoding="utf-8") for p in sorted(package.glob("*.py")))
-    said = set(re.findall(r'self\._?say\(f?"([a-z_.{}]+)"', source))
+    said = set(re.findall(r'\b_?say\(f?"([a-z_.{}]+)"', source))
     assert {"put_back", "cannot_play_here", "beater_wrong.{side.value}", "beater_lost.{side.value}"} <= said
     for key in said:
         for side in ("left", "right"):
