@@ -203,14 +203,14 @@ def unservoed_v5():  # type: ignore[no-untyped-def]
 
 
 def test_listening_agrees_with_the_hit_events_note_by_note(unservoed_v5) -> None:  # type: ignore[no-untyped-def]
-    """Unservoed, the robot also misses half its learning strikes, so half its bars borrow a neighbour's
-    sound: the ear still agrees with the hit events on nearly every note (measured: 38 of 43, one wrong
-    note heard as right: a beater on two bars struck again, where one bar's new vibration met its old one
-    out of phase)."""
+    """Unservoed, the robot also misses some of its learning strikes, so those bars borrow a neighbour's
+    sound: the ear still agrees with the hit events on nearly every note (measured since every move
+    arrives from one side, approach.py: 40 of 42, 40 right and 2 missed, none wrong; before, 38 of 43 with
+    one wrong note heard as right). Wrong bars by ear: the tests above."""
     pairs = unservoed_v5
     assert len(pairs) >= 40
     outcomes = {t for t, _ in pairs}
-    assert {"right", "wrong", "missed"} <= outcomes, outcomes  # a test that can fail every way
+    assert {"right", "missed"} <= outcomes, outcomes  # a test that can fail both ways
     assert sum(truth == heard for truth, heard in pairs) >= 0.85 * len(pairs), pairs
     assert sum(heard == "right" and truth != "right" for truth, heard in pairs) <= 1, pairs
     assert sum(truth == "right" and heard != "right" for truth, heard in pairs) <= 0.1 * len(pairs), pairs

@@ -56,10 +56,15 @@ def assert_arms_keep_up(strikes: list[PlannedStrike], arms, timing) -> None:
             assert b.time - a.time >= min_interval(timing, side, a.bar, b.bar) - 1e-9, (a, b)
 
 
+FASTER = 1.1
+"""Every shipped song also plays this much faster than written (Happy Birthday up to 113.5 beats a minute,
+1.135 times, since a strike's rebound comes back down onto hover: 1.2 before)."""
+
+
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_every_shipped_song_plays_on_the_beat_at_its_tempo_and_another(path: Path):
     tune = read_song(path, INSTRUMENT)
-    for bpm in (None, 60.0, tune.tempo.bpm * 1.2):
+    for bpm in (None, 60.0, tune.tempo.bpm * FASTER):
         strikes = plan_song(tune, INSTRUMENT, tempo=bpm)
         spb = 60.0 / (bpm or tune.tempo.bpm)
         sounding = [(e, p) for e in tune.notes for p in e.pitches]
@@ -159,7 +164,8 @@ def test_too_fast_names_measure_beat_line_column_and_the_fastest_tempo():
 
 def test_max_tempo_of_songs_that_cannot_be_played():
     assert max_tempo(song("[CE]4 |]"), INSTRUMENT) is None
-    assert max_tempo(song("C4 E4 |]"), INSTRUMENT) == 400
+    assert max_tempo(song("C8 E8 |]"), INSTRUMENT) == 400  # the ceiling
+    assert 300 < (max_tempo(song("C4 E4 |]"), INSTRUMENT) or 0) < 400
 
 
 def test_a_tempo_out_of_range_is_refused():

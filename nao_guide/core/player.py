@@ -260,7 +260,9 @@ def max_tempo(song: Song, instrument: Instrument | None = None, *, arm_of_bar: A
     while hi - lo > TEMPO_RESOLUTION / 2:
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if playable(mid) else (lo, mid)
-    return math.floor(lo / TEMPO_RESOLUTION) * TEMPO_RESOLUTION
+    best = math.floor(lo / TEMPO_RESOLUTION) * TEMPO_RESOLUTION
+    up = best + TEMPO_RESOLUTION  # the bisection stops short of a step that may still play
+    return up if up < hi and playable(up) else best
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from nao_guide.core import nao_model as nm
+from nao_guide.core.kinematics.approach import approached
 from nao_guide.core.kinematics.bar_move import BarSurface, Head, plan_bar_move
 from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.performer.records import PlayConfig
@@ -17,6 +18,8 @@ from nao_guide.robot.base import Robot
 
 HEAD_STRAIGHT = 1e-3
 """Head yaw (rad) within which the head counts as looking straight ahead."""
+HEAD_VIA = 0.7
+"""A head move passes its approach key (approach.py) at this share of its duration."""
 
 
 class Motion:
@@ -30,6 +33,8 @@ class Motion:
         """Called at every poll while waiting (None: nothing to do then)..."""
         self.poll = config.poll
         """... which comes this often (s of robot time)."""
+        self.head_approached = False
+        """The head's last move was ours (arriving from one side): until then its gears' play is unknown."""
 
     def watch(self, tick: Callable[[float], None] | None, poll: float | None = None) -> None:
         """Call `tick(now)` every `poll` seconds while waiting from now on (None: stop, back to the usual poll)."""
@@ -45,16 +50,24 @@ class Motion:
         return float(self.robot.start_trajectory(tuple(names), times, angles))
 
     def move(self, names: Sequence[str], goal: np.ndarray, speed: float, minimum: float = 0.15) -> None:
-        """A move at `speed` of the joints' top speed, waited for (stop requests still heard)."""
-        start = self.robot.joint_positions(tuple(names))
-        duration = max(minimum, nm.min_duration(tuple(names), start, goal) / speed)
-        end = self.start(names, np.array([duration]), np.atleast_2d(goal))
-        self.wait_until(end)
+        """A head move at `speed` of the joints' top speed, arriving from one side (approach.py: the camera
+        then sits the same way in its gears' play at every look), waited for (stop requests still heard)."""
+        self.wait_until(self._head_move(names, goal, speed, minimum))
+
+    def _head_move(self, names: Sequence[str], goal: np.ndarray, speed: float, minimum: float) -> float:
+        """Start a head move arriving from one side; its end time."""
+        start = self.robot.commanded_positions(tuple(names))
+        goal = np.asarray(goal, float)
+        via = nm.clamp_angles(tuple(names), approached(start + HEAD_VIA * (goal - start), goal, np.ones(len(goal))))
+        duration = max(minimum, (nm.min_duration(tuple(names), start, via)
+                                 + nm.min_duration(tuple(names), via, goal)) / speed)
+        self.head_approached = True
+        return self.start(names, np.array([HEAD_VIA * duration, duration]), np.vstack([via, goal]))
 
     def head_straight(self) -> None:
         """Turn the head back to looking straight ahead (where the instrument was perceived from)."""
         yaw = float(self.robot.joint_positions(("HeadYaw",))[0])
-        if abs(yaw) > HEAD_STRAIGHT:
+        if abs(yaw) > HEAD_STRAIGHT or not self.head_approached:
             self.move(("HeadYaw",), np.zeros(1), self.config.servo_move_speed, minimum=0.2)
             self.settle(("HeadYaw",))
 
@@ -90,9 +103,7 @@ class Motion:
         end = self.robot.time()
         names: list[str] = []
         if head_yaw is not None:
-            now = self.robot.joint_positions(("HeadYaw",))
-            duration = max(minimum, nm.min_duration(("HeadYaw",), now, np.array([head_yaw])) / speed)
-            end = max(end, self.start(("HeadYaw",), np.array([duration]), np.array([[head_yaw]])))
+            end = max(end, self._head_move(("HeadYaw",), np.array([head_yaw]), speed, minimum))
             names.append("HeadYaw")
         for side, goal in goals.items():
             arm = arm_joint_names(side)

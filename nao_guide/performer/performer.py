@@ -177,6 +177,7 @@ class Performer:
     def perceive(self) -> Perception:
         """Find the instrument (arms should be clear of the view). Sets the pose the bars are targeted from."""
         last: Detection | None = None
+        self.motion.head_straight()  # from the side every later look comes from (approach.py)
         for _ in range(self.config.perceive_frames):
             self._check_stop()
             image = self.eyes.look()

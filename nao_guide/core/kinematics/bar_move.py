@@ -20,6 +20,7 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.frames import apply
 from nao_guide.core.instrument import Instrument
+from nao_guide.core.kinematics.approach import approach_signs, approached
 from nao_guide.core.kinematics.servo_model import ServoModel
 from nao_guide.core.kinematics.trajectory import Trajectory
 
@@ -213,10 +214,12 @@ def plan_bar_move(side: nm.Side, head: Head, start: np.ndarray, goal: np.ndarray
     # every predicted path starts where the head is now, so none clears the bars by more than it does there
     ceiling = clearance(head(start)[None, :], bars) - CEILING_ROUNDING
     best: BarMove | None = None
+    signs = approach_signs(side, head, goal, normal)
     for planned in durations:
         for lift in lifts:
             lifted = lift_by_shoulder(head, start + config.lift_at * (goal - start), float(lift))
-            middle = nm.clamp_angles(names, lifted)  # within the joints' limits, as every command
+            # every joint arrives from its own side (approach.py), within its limits, as every command
+            middle = nm.clamp_angles(names, approached(lifted, goal, signs))
             duration = planned
             keys = np.vstack([start, middle, goal])
             trajectory = Trajectory(names, np.array([0.0, config.lift_at * duration, duration]), keys)

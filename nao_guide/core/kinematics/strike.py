@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nao_guide.core import nao_model
+from nao_guide.core.kinematics.approach import APPROACH
 from nao_guide.core.kinematics.model import NO_CORRECTION, WRIST_YAW, ArmModel, Correction, arm_model
 from nao_guide.core.kinematics.servo_model import ServoModel
 from nao_guide.core.nao_model import Side
@@ -50,7 +51,7 @@ class StrikeConfig:
     head that was still on its way. Measured in the lab world (bench trial 0, hover raised 0 / 2 / 4 mm, 27
     notes each): 26 / 17 / 10 right with 10 ms, 27 / 24 / 11 with 25 ms, 27 / 24 / 15 with 40 ms, 27 / 25 /
     16 with 70 ms. Each 10 ms makes a strike that much longer (20 ms keeps every shipped song playable at
-    1.2 times its tempo), and a head left too long on a bar damps it."""
+    1.1 times its tempo, with the rebound's return onto hover), and a head left too long on a bar damps it."""
     key_interval: float = 0.005
     """Time between trajectory keys: dense enough that the robot's interpolation does not matter."""
     max_flick_tilt: float = math.radians(40.0)
@@ -61,6 +62,11 @@ class StrikeConfig:
     """How WristYaw follows its command; identify it on a real robot with `identify_servo`."""
     horizon: float = 0.5
     """Longest wait for the head to reach the bar before the strike is called impossible."""
+    approach: float = APPROACH
+    """The rebound turns WristYaw this far (rad) past hover before coming back down onto it (approach.py) ..."""
+    settle_back: float = 0.01
+    """... in at least this long (s; as fast as the joint's top speed allows: each millisecond here is one a
+    song's next note waits for)."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.penetration <= 1.0:
@@ -247,7 +253,11 @@ def plan_strike(
     dwell = max(0.0, contact_time + config.contact_hold - t_bottom)
     if dwell > 0.0:
         phases.append((dwell, phi_bottom, phi_bottom, _cosine))
-    phases.append((_segment_time(phi_bottom, top_speed, config), phi_bottom, 0.0, _cosine))
+    # The rebound rises past hover by the approach and comes back down onto it: the wrist then waits in its
+    # gears' play as after every move (approach.py), and the next downstroke has none to cross.
+    over = max(lo, min(hi, -down * config.approach))
+    phases.append((_segment_time(phi_bottom - over, top_speed, config), phi_bottom, over, _cosine))
+    phases.append((max(config.settle_back, 0.5 * math.pi * abs(over) / top_speed), over, 0.0, _cosine))
     times, phis = _sample(phases, config.key_interval)
 
     angles = np.repeat(q_hover[None, :], len(times), axis=0)

@@ -61,13 +61,14 @@ class BarTiming:
 
     Measured with the kinematics (WristYaw strike with its servo model) at the nominal placement and the
     eight corners of the accepted region: contact 25.4 ms after a strike starts, back at hover after
-    65.4 ms; a move between two bars' hover postures at full joint speed takes at most 76 ms to the next
-    bar, 86 ms to the one after and 123 ms across eight bars: under 72 ms + 0.35 s per metre."""
+    75.4 ms (the rebound overshoots hover and comes back down, strike.py: 65.4 ms before); a move between
+    two bars' hover postures at full joint speed takes at most 76 ms to the next bar, 86 ms to the one
+    after and 123 ms across eight bars: under 72 ms + 0.35 s per metre."""
 
     bar_x: tuple[float, ...]
     """Each bar's position along the instrument, m."""
     contact: float = 0.026
-    strike: float = 0.066
+    strike: float = 0.076
     settle: float = 0.030
     """After a move or a strike, before the next strike starts: the servos catching up with the command."""
     move_base: float = 0.072

@@ -20,20 +20,21 @@ class Motors:
         self.noise = imprecision.noise
         self._rng = np.random.default_rng([seed, 7])
         self._play = np.zeros(len(self.names))
-        """Where each joint sits inside its gear play: -backlash/2 .. +backlash/2."""
+        """Where each joint's output sits in its gear play relative to the motor: -backlash/2 .. +backlash/2."""
+        self._output: np.ndarray | None = None
+        """The output side of each gear train (before the calibration offset and the move's error)."""
         self._move_error = np.zeros(len(self.names))
-        self._last = np.full(len(self.names), np.nan)
         self._index = {n: i for i, n in enumerate(self.names)}
 
     def indices(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
         return np.array([self._index[n] for n in names], dtype=int)
 
-    def start_move(self, names: list[str] | tuple[str, ...], start: np.ndarray, goal: np.ndarray) -> None:
-        """A new move: draw its error and take up the gear play in the direction of motion."""
+    def start_move(self, names: list[str] | tuple[str, ...], keys: np.ndarray) -> None:
+        """A new move through the commanded `keys` (one row per key, the first where the joints are): each
+        joint it moves gets its own error for this move. (The play is taken up as the motor turns: true_target.)"""
         idx = self.indices(names)
-        direction = np.sign(np.asarray(goal) - np.asarray(start))
-        moving = direction != 0
-        self._play[idx[moving]] = -direction[moving] * self.backlash / 2
+        keys = np.atleast_2d(np.asarray(keys, float))
+        moving = np.any(np.abs(keys - keys[0]) > 0.0, axis=0)
         if self.noise > 0:
             self._move_error[idx[moving]] = self._rng.normal(0.0, self.noise, int(moving.sum()))
 
@@ -42,10 +43,24 @@ class Motors:
         return self.offset + self._play + self._move_error
 
     def true_target(self, commanded_all: np.ndarray) -> np.ndarray:
-        """Actuator targets (true joint angles) for commanded angles of all joints, within the stops."""
+        """Actuator targets (true joint angles) for commanded angles of all joints, within the stops. The gears'
+        play is a dead band: the output stays where it is until the motor, turning, pushes it from one side,
+        so a joint that last moved up sits half the play below its command, and one that turns back first
+        crosses the play without moving."""
+        half = self.backlash / 2
+        commanded_all = np.asarray(commanded_all, float)
+        if self._output is None:
+            self._output = commanded_all + self._play
+        self._output = np.clip(self._output, commanded_all - half, commanded_all + half)
+        self._play = self._output - commanded_all
         lo = np.array([nm.JOINTS[n].lower for n in self.names])
         hi = np.array([nm.JOINTS[n].upper for n in self.names])
         return np.clip(commanded_all + self.hidden_error(), lo, hi)
+
+    def place(self, idx: np.ndarray, commanded: np.ndarray) -> None:
+        """Joints set to `commanded` from outside a move (a test's teleport): their play stays as it is."""
+        if self._output is not None:
+            self._output[idx] = commanded[idx] + self._play[idx]
 
     def encoder(self, true_all: np.ndarray) -> np.ndarray:
         """What the joint sensors read for the true angles of all joints."""

@@ -210,7 +210,7 @@ class Simulation:
             if not keep.all():
                 mv.indices = mv.indices[keep]
         self._moves = [mv for mv in self._moves if len(mv.indices)]
-        self.motors.start_move(trajectory.names, trajectory.angles[0], trajectory.angles[-1])
+        self.motors.start_move(trajectory.names, trajectory.angles)
         self._moves.append(_ActiveMove(trajectory, self.time + self._latency, idx, self.time))
 
     def _update_targets(self) -> None:
@@ -316,6 +316,7 @@ class Simulation:
         self.data.qpos[self._qpos_adr[idx]] = angles
         self.data.qvel[self._dof_adr[idx]] = 0.0
         self.commanded[idx] = np.asarray(angles) - self.motors.hidden_error()[idx]
+        self.motors.place(idx, self.commanded)
         self._moves = [mv for mv in self._moves if not np.isin(mv.indices, idx).any()]
         mujoco.mj_forward(self.model, self.data)
 
