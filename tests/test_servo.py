@@ -171,6 +171,23 @@ def test_a_beater_held_far_off_is_to_be_placed_again(table, instrument) -> None:
     assert not result.ok
 
 
+def test_a_re_servo_that_does_not_see_a_head_seen_before_keeps_what_was_learnt(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """A second servo (its first's looks carried over) that does not find the left head, in the dark, goes
+    on with what the first learnt instead of stopping the song; a first servo that never saw it reports it
+    not seen (above)."""
+    T = ACCEPTED.nominal_pose()
+    first, _ = run(VisualServo(T, instrument, CALIBRATION, table), TRUE_ARMS)
+    assert first.ok
+    again = VisualServo(T, instrument, CALIBRATION, table, sides=[Side.LEFT], estimates=first.estimates)
+    assert again.arms[Side.LEFT].carried == len(first.estimates[Side.LEFT].observations)
+    result, _ = run(again, TRUE_ARMS, visible=set())
+    report = result.reports[Side.LEFT]
+    assert report.status is ArmStatus.NOT_CONVERGED and report.message == ServoMessage("not_over_bar", Side.LEFT)
+    kept = result.estimates[Side.LEFT]
+    assert kept.theta == pytest.approx(first.estimates[Side.LEFT].theta, abs=1e-6)
+    assert {o.carried for o in kept.observations} == {1}
+
+
 def test_a_head_that_is_never_seen_is_reported_not_seen(table, instrument) -> None:  # type: ignore[no-untyped-def]
     servo = VisualServo(ACCEPTED.nominal_pose(), instrument, CALIBRATION, table)
     result, steps = run(servo, TRUE_ARMS, visible={Side.RIGHT})

@@ -245,8 +245,14 @@ class VisualServo:
         elif not arm.seen and arm.misses >= self.config.unseen_looks:
             # (An arm seen before is given up on only after misses in a row: a head seen in every other
             # frame, just at the edge of what the detector accepts, is still seen.)
-            arm.status = ArmStatus.NOT_SEEN
-            arm.message = ServoMessage("not_seen", arm.side)
+            if arm.carried:
+                # Seen by the session's earlier servos, not by this one (a worn robot's re-servo in the dark
+                # stopped its song here): keep what they learnt, as for a head lost over a dark bar.
+                arm.status = ArmStatus.NOT_CONVERGED
+                arm.message = ServoMessage("not_over_bar", arm.side)
+            else:
+                arm.status = ArmStatus.NOT_SEEN
+                arm.message = ServoMessage("not_seen", arm.side)
 
     def _learn(self, arm: ArmState, obs: Observation, command: ArmCommand, T_torso_camera: np.ndarray,
                sighting: HeadSighting | None, servoing: bool) -> None:
