@@ -103,10 +103,10 @@ class MoveWatch:
         pose, c = _pose(det.T_torso_instrument), self.config
         if self._place is None:
             shift, turn = _apart(pose, self._targeted)
-            far = shift > c.targeted_distance or turn > c.targeted_yaw
+            far = not _within(shift, turn, c.targeted_distance, c.targeted_yaw)
         else:
             shift, turn = _apart(pose, self._place)
-            far = shift > c.distance or turn > c.yaw
+            far = not _within(shift, turn, c.distance, c.yaw)
         if not far and len(self._seen) < c.reference_looks:  # the place: the median of the first looks
             self._seen.append(pose)
             self._place = np.median(np.array(self._seen), axis=0)
@@ -119,8 +119,12 @@ class MoveWatch:
 def same_place(T_a: np.ndarray, T_b: np.ndarray, config: WatchConfig = DEFAULT_WATCH) -> bool:
     """Two perceptions of the instrument as close as one perception scatters from the next with the head
     moved between them (the tolerance of the first look while playing): the instrument has not moved."""
-    shift, turn = _apart(_pose(T_a), _pose(T_b))
-    return shift <= config.targeted_distance and turn <= config.targeted_yaw
+    return _within(*_apart(_pose(T_a), _pose(T_b)), config.targeted_distance, config.targeted_yaw)
+
+
+def _within(shift: float, turn: float, distance: float, yaw: float) -> bool:
+    """A shift (m) and turn (rad) both within their tolerances."""
+    return shift <= distance and turn <= yaw
 
 
 def _pose(T: np.ndarray) -> np.ndarray:

@@ -14,13 +14,12 @@ from collections.abc import Callable
 
 import numpy as np
 
+from nao_guide.core.kinematics.model import WRIST_YAW
 from nao_guide.core.nao_model import Side
 
 APPROACH = math.radians(1.5)
 """How far (rad) each joint's last part of a move runs in its own direction: more than the play of the most
 worn robot the servo is built for (1.2°)."""
-WRIST_YAW = 4
-"""WristYaw's place among an arm's five joints."""
 _PROBE = 1e-4
 """WristYaw turn (rad) that shows which way raises the head."""
 

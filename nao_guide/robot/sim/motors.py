@@ -25,6 +25,8 @@ class Motors:
         """The output side of each gear train (before the calibration offset and the move's error)."""
         self._move_error = np.zeros(len(self.names))
         self._index = {n: i for i, n in enumerate(self.names)}
+        self._lower = np.array([nm.JOINTS[n].lower for n in self.names])
+        self._upper = np.array([nm.JOINTS[n].upper for n in self.names])
 
     def indices(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
         return np.array([self._index[n] for n in names], dtype=int)
@@ -53,9 +55,7 @@ class Motors:
             self._output = commanded_all + self._play
         self._output = np.clip(self._output, commanded_all - half, commanded_all + half)
         self._play = self._output - commanded_all
-        lo = np.array([nm.JOINTS[n].lower for n in self.names])
-        hi = np.array([nm.JOINTS[n].upper for n in self.names])
-        return np.clip(commanded_all + self.hidden_error(), lo, hi)
+        return np.clip(commanded_all + self.hidden_error(), self._lower, self._upper)
 
     def place(self, idx: np.ndarray, commanded: np.ndarray) -> None:
         """Joints set to `commanded` from outside a move (a test's teleport): their play stays as it is."""
