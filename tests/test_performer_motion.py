@@ -1,4 +1,5 @@
-"""Moves over the bars are planned from the arm's command, not from the angles its encoders read."""
+"""Moves over the bars are planned from where the arm's command holds it, and sent with the arm's sag (learnt
+from its encoders once it has settled) taken off every key."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 from nao_guide.core.instrument import load_instrument
 from nao_guide.core.kinematics import arm_model, bar_targets
 from nao_guide.core.kinematics.bar_move import BarSurface, plan_bar_move
-from nao_guide.core.nao_model import Side
+from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.core.placement import ACCEPTED
 from nao_guide.performer import DEFAULT_PLAY
 from nao_guide.performer.motion import Motion
@@ -44,14 +45,19 @@ class SaggingArm:
         self.now = t
 
 
-def test_a_move_over_the_bars_is_planned_from_the_command() -> None:
-    instrument = load_instrument()
-    T = ACCEPTED.nominal_pose()
+def setting(instrument, T):  # type: ignore[no-untyped-def]
     targets = bar_targets(T, instrument)
-    start, goal = targets[1].q(Side.LEFT), targets[4].q(Side.LEFT)
-    robot = SaggingArm(start)
     bars = [BarSurface(targets[b.index].surface, T[:3, 2].copy(), T[:3, 0].copy(), 0.5 * b.width)
             for b in instrument.bars]
+    return targets, bars
+
+
+def test_before_its_sag_is_known_a_move_is_planned_from_the_command() -> None:
+    instrument = load_instrument()
+    T = ACCEPTED.nominal_pose()
+    targets, bars = setting(instrument, T)
+    start, goal = targets[1].q(Side.LEFT), targets[4].q(Side.LEFT)
+    robot = SaggingArm(start)
     head = arm_model(Side.LEFT).head
     Motion(robot, DEFAULT_PLAY, lambda: None).travel({Side.LEFT: goal}, {Side.LEFT: head}, 0.3, 0.3, bars, T[:3, 2])
     (times, angles), = robot.sent
@@ -61,3 +67,24 @@ def test_a_move_over_the_bars_is_planned_from_the_command() -> None:
     np.testing.assert_allclose(times, from_command.times)
     np.testing.assert_allclose(angles, from_command.angles)
     assert float(np.max(np.abs(from_encoders.angles[0] - angles[0]))) > math.radians(0.1)
+
+
+def test_a_settled_arm_has_its_sag_taken_off_every_key() -> None:
+    """Once the arm has settled (its encoders read), the move starts from where it hangs (command plus sag)
+    and every key is sent that much higher, so the arm ends where the plan wants it, not a sag below."""
+    instrument = load_instrument()
+    T = ACCEPTED.nominal_pose()
+    targets, bars = setting(instrument, T)
+    start, goal = targets[1].q(Side.LEFT), targets[4].q(Side.LEFT)
+    robot = SaggingArm(start - SAG)  # commanded so that it hangs at `start`
+    motion = Motion(robot, DEFAULT_PLAY, lambda: None)
+    motion.settle(arm_joint_names(Side.LEFT))
+    np.testing.assert_allclose(motion.posture(Side.LEFT), start, atol=1e-9)
+    head = arm_model(Side.LEFT).head
+    motion.travel({Side.LEFT: goal}, {Side.LEFT: head}, 0.3, 0.3, bars, T[:3, 2])
+    (times, angles), = robot.sent
+    config = replace(DEFAULT_PLAY.moves, speed_fraction=0.3, shortest=0.3)
+    planned = plan_bar_move(Side.LEFT, head, start, goal, bars, T[:3, 2], config)
+    np.testing.assert_allclose(times, planned.times)
+    np.testing.assert_allclose(angles, planned.angles - SAG, atol=1e-9)
+    np.testing.assert_allclose(angles[-1] + SAG, goal, atol=1e-9)  # where the arm will hang: the goal

@@ -24,13 +24,14 @@ class Wrist:
     def __init__(self) -> None:
         self.now = 0.0
         self.begin = self.blow = -1.0
+        self.rest = REST
 
     def angle(self) -> float:
         if self.now < self.begin:
-            return REST
+            return self.rest
         flight = min(self.now, self.blow) - self.begin
         back = 0.004 * np.sin(min(self.now - self.blow, 0.01) * 300) if self.now > self.blow else 0.0
-        return REST + FLICK * flight - back
+        return self.rest + FLICK * flight - back
 
     def joint_positions(self, names: tuple[str, ...]) -> np.ndarray:
         return np.array([self.angle()])
@@ -43,7 +44,7 @@ def strike(watch: WristWatch, wrist: Wrist, side: Side, start: float, late: floa
     angles = np.tile(np.zeros(5), (len(times), 1))
     angles[:, 4] = REST + np.concatenate([np.linspace(0.0, 0.3, 12), np.linspace(0.3, 0.0, 12)])
     angles[-1, 4] = REST
-    note = SimpleNamespace(planned=SimpleNamespace(side=side), onset=start + 0.06)
+    note = SimpleNamespace(planned=SimpleNamespace(side=side, bar=2), onset=start + 0.06)
     watch.started(Action(start, "strike", (side,), (0,), names, times, angles), SimpleNamespace(notes=[note]))
     wrist.begin, wrist.blow = start + 0.02, start + 0.06 + late
     for t in np.arange(start - 0.01, start + times[-1] + 0.01, WATCH_POLL):
@@ -81,7 +82,9 @@ def test_each_arm_learns_how_late_its_blows_come() -> None:
 def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     """The lab arm's wrist follows later than the strike's servo model (soft near its target, its torque
     saturating): notes came 12 ms late (median) on this trial's scale; read through the learning strikes,
-    within a few milliseconds."""
+    within a few milliseconds (7.1 ms since the head waits 8 mm low: what is left is the wrists warming through
+    the scale, the last notes 15-30 ms late, which no reading during a song takes in yet). Each arm's sag is
+    learnt on the way: an arm sent to a bar then hangs where its command means it to."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
     from nao_guide.robot.sim.scoring import score_report
 
@@ -95,6 +98,78 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
         assert score.right == len(score.notes)
         assert set(performer.contact_lateness) == {Side.LEFT, Side.RIGHT}
         assert all(0.005 < late < 0.03 for late in performer.contact_lateness.values())
-        assert abs(float(np.median(score.onset_errors()))) < 0.006
+        assert abs(float(np.median(score.onset_errors()))) < 0.008
+        assert performer.T_torso_instrument is not None
+        errors = performer.wrists.height_errors(performer.estimates, performer.T_torso_instrument, performer.instrument)
+        assert {side for side, _ in errors} == {Side.LEFT, Side.RIGHT}  # every arm felt its bars
+        targets = performer.targets()
+        heads = performer._timing(targets).heads
+        for side, bar in ((Side.LEFT, 2), (Side.RIGHT, 9)):  # its sag learnt, an arm sent to a bar hangs there
+            assert performer.motion.sag.samples(side) > 0
+            goal = targets[bar].q(side)
+            performer.motion.settle(performer._travel({side: goal}, heads, 0.6, 0.3))
+            held = parts.sim.encoder_angles(arm_joint_names(side))
+            assert float(np.max(np.abs(held - goal))) < np.radians(0.1)
     finally:
         parts.close()
+
+
+def blow_at(watch: WristWatch, wrist: Wrist, side: Side, bar: int, hover: np.ndarray, start: float,
+            late: float) -> None:
+    """A learning strike at `bar` from the posture `hover`, stopped by the bar `late` after its prediction."""
+    names = arm_joint_names(side)
+    times = np.arange(1, 25) * 0.005
+    angles = np.tile(hover, (len(times), 1))
+    angles[:, 4] = hover[4] + np.concatenate([np.linspace(0.0, 0.3, 12), np.linspace(0.3, 0.0, 12)])
+    angles[-1] = hover
+    note = SimpleNamespace(planned=SimpleNamespace(side=side, bar=bar), onset=start + 0.06)
+    watch.started(Action(start, "strike", (side,), (0,), names, times, angles), SimpleNamespace(notes=[note]))
+    wrist.begin, wrist.blow = start + 0.02, start + 0.06 + late
+    for t in np.arange(start - 0.01, start + times[-1] + 0.01, WATCH_POLL):
+        wrist.now = float(t)
+        watch.tick(wrist.now)
+
+
+def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
+    """When a blow was stopped the real head was on its bar: the sooner a flick was stopped, the lower the
+    head really waited than the estimate says (a stop later says nothing: a stiff arm presses on). A bar the
+    ear did not hear waits lower than where the flick would just have reached it. The heights hold for the
+    instrument where they were felt, and an arm whose beater moved in its hand forgets them."""
+    from nao_guide.core.frames import apply
+    from nao_guide.core.instrument import load_instrument
+    from nao_guide.core.kinematics import bar_targets
+    from nao_guide.core.placement import ACCEPTED
+    from nao_guide.core.servo import ArmEstimate
+    from nao_guide.performer.wrist import MISSED_STEP, PRESSED
+
+    instrument = load_instrument()
+    T = ACCEPTED.nominal_pose()
+    targets = bar_targets(T, instrument)
+    wrist = Wrist()
+    watch = WristWatch(wrist)  # type: ignore[arg-type]
+    hover = {bar: targets[bar].q(Side.LEFT) for bar in (1, 2, 3)}
+    with watch.reading(Waits()):  # type: ignore[arg-type]
+        for k, (bar, late) in enumerate([(1, -0.025), (2, -0.019), (3, -0.025)]):
+            wrist.rest = float(hover[bar][4])
+            blow_at(watch, wrist, Side.LEFT, bar, hover[bar], 1.0 + k, late)
+    watch.learn(T, instrument, heard=[True, True, True, False] + [True] * 8)
+    errors = watch.height_errors({}, T, instrument)
+    assert set(errors) == {(Side.LEFT, 1), (Side.LEFT, 2), (Side.LEFT, 3)}
+    model = ArmEstimate(Side.LEFT)
+    for bar in (1, 2):
+        blow = watch.blows[(Side.LEFT, bar)]
+        top = apply(T, instrument.sweet_spot(bar))
+        above = float(T[:3, 2] @ (model.head(blow.posture) - top)) - 0.0125
+        assert errors[(Side.LEFT, bar)] == pytest.approx(max(above + PRESSED * instrument.give, 0.0))
+    with watch.reading(Waits()):  # type: ignore[arg-type]
+        wrist.rest = float(hover[2][4])
+        blow_at(watch, wrist, Side.LEFT, 2, hover[2], 10.0, -0.013)
+    watch.learn(T, instrument)  # no ear: a blow stopped is taken as on its bar
+    later = watch.height_errors({}, T, instrument)[(Side.LEFT, 2)]
+    assert 0.0 <= later < errors[(Side.LEFT, 2)]  # stopped later: it waited higher (but not above its estimate)
+    assert errors[(Side.LEFT, 3)] <= -MISSED_STEP  # not heard: it waits lower from now on
+    moved = T.copy()
+    moved[0, 3] += 0.005
+    assert watch.height_errors({}, moved, instrument) == {}
+    watch.forget(Side.LEFT)
+    assert watch.height_errors({}, T, instrument) == {}

@@ -11,6 +11,7 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.kinematics.approach import approached
 from nao_guide.core.kinematics.bar_move import BarSurface, Head, plan_bar_move
+from nao_guide.core.kinematics.sag import SagMap
 from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.performer.records import PlayConfig
 from nao_guide.performer.waiting import wait_polling
@@ -35,6 +36,10 @@ class Motion:
         """... which comes this often (s of robot time)."""
         self.head_approached = False
         """The head's last move was ours (arriving from one side): until then its gears' play is unknown."""
+        self.sag = SagMap(config.sag)
+        """Each arm's sag under gravity, learnt from its encoders whenever it is still: every arm key sent is
+        the posture planned minus its sag (core/kinematics/sag.py)."""
+        self._moving_until: dict[Side, float] = {}
 
     def watch(self, tick: Callable[[float], None] | None, poll: float | None = None) -> None:
         """Call `tick(now)` every `poll` seconds while waiting from now on (None: stop, back to the usual poll)."""
@@ -46,8 +51,36 @@ class Motion:
         wait_polling(self.robot, t, self.poll, self.check_stop, self.tick)
 
     def start(self, names: Sequence[str], times: np.ndarray, angles: np.ndarray) -> float:
-        """Begin a motion without waiting for it (NAOqi's post), return its end time."""
-        return float(self.robot.start_trajectory(tuple(names), times, angles))
+        """Begin a motion through the postures `angles` without waiting for it (NAOqi's post), return its end
+        time. Arm keys are sent as commands that hold those postures (their learnt sag taken off)."""
+        names = tuple(names)
+        angles = np.array(angles, float, ndmin=2)
+        now = self.robot.time()
+        arms = [(side, [names.index(n) for n in arm_joint_names(side)]) for side in nm.SIDES
+                if all(n in names for n in arm_joint_names(side))]
+        for side, cols in arms:
+            for row in angles:
+                row[cols] = self.sag.command(side, row[cols], now)
+        clamped = np.array([nm.clamp_angles(names, row) for row in angles])
+        end = float(self.robot.start_trajectory(names, times, clamped))
+        for side, _ in arms:
+            self._moving_until[side] = end
+        return end
+
+    def posture(self, side: Side) -> np.ndarray:
+        """Where `side`'s arm holds still for its present command (the command plus its sag): where the
+        moves and strikes planned from here start."""
+        return self.sag.posture(side, self.robot.commanded_positions(arm_joint_names(side)), self.robot.time())
+
+    def learn_sag(self, sides: Sequence[Side], settled: bool = False) -> None:
+        """Read the encoders of the arms among `sides` that are still (`settled`: seen to have stopped; else
+        ended their last move long enough ago), and learn their sag."""
+        now = self.robot.time()
+        for side in sides:
+            if not settled and now < self._moving_until.get(side, -np.inf) + self.config.sag.still_after:
+                continue
+            names = arm_joint_names(side)
+            self.sag.observe(side, now, self.robot.commanded_positions(names), self.robot.joint_positions(names))
 
     def move(self, names: Sequence[str], goal: np.ndarray, speed: float, minimum: float = 0.15) -> None:
         """A head move at `speed` of the joints' top speed, arriving from one side (approach.py: the camera
@@ -82,8 +115,9 @@ class Motion:
             self.wait_until(self.robot.time() + cfg.poll)
             now = self.robot.joint_positions(tuple(names))
             if float(np.max(np.abs(now - last))) < cfg.settle_rate:
-                return
+                break
             last = now
+        self.learn_sag([side for side in nm.SIDES if set(arm_joint_names(side)) <= set(names)], settled=True)
 
     def safe_pose(self) -> None:
         """Both beaters lifted clear of the instrument (the ready pose); no stop checks (used after a stop)."""
@@ -107,11 +141,11 @@ class Motion:
             names.append("HeadYaw")
         for side, goal in goals.items():
             arm = arm_joint_names(side)
-            # From the command, not the angles read: a loaded arm sits a sag below its command (most of a
-            # degree at the shoulder), and a move planned from the angles read predicted its path that much
-            # high and dipped the head by as much on its way (lab trial 5: dragged over two bars).
-            move = plan_bar_move(side, heads[side], self.robot.commanded_positions(arm), goal, bars, normal,
-                                 config)
+            # From the posture the present command holds (the command plus its learnt sag), where the keys
+            # are planned too: a move planned from where the arm is told to be while it is sent as postures,
+            # or from the angles read of an arm still creeping, predicts its path off by the sag and dips the
+            # head by as much on its way (lab trial 5: dragged over two bars).
+            move = plan_bar_move(side, heads[side], self.posture(side), goal, bars, normal, config)
             end = max(end, self.start(arm, move.times, move.angles))
             names.extend(arm)
         self.wait_until(end)

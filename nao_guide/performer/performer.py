@@ -113,23 +113,19 @@ class Performer:
         self.T_torso_instrument: np.ndarray | None = None
         self.servo_result: ServoResult | None = None
         self.estimates: dict[Side, ArmEstimate] = {}
-        self._stop = threading.Event()
-        self._stop_requested_at = math.nan
+        self._stop, self._stop_requested_at = threading.Event(), math.nan
         self.servo_looks = 0
         self.bar_sounds: BarSounds | None = None
         """How the bars sound to this robot here, learned before the first song (`learn_to_hear`)."""
         self.tunings: list[PerformanceReport] = []
-        """The learning strikes as played (they touch the bars like any song's notes): every bar, then the
-        bars not heard on their own bar again after their arm was servoed again."""
+        """The learning strikes as played (they touch the bars like any song's notes)."""
         self.ear_problem: str | None = None
         """Why the notes could not be checked by ear, though there is an ear (None: they can be)."""
         self.wrists = WristWatch(robot)
         self.contact_lateness: dict[Side, float] = {}
-        """How much later (s) each arm's strikes meet the bar than the strike's servo model says, as its
-        wrist encoders saw it through the learning strikes (performer/wrist.py)."""
+        """How much later (s) each arm's strikes meet the bar than the strike's servo model says (wrist.py)."""
         self.doubted: set[Side] = set()
-        """Arms whose aim the ear doubts (a learning strike not heard on its bar, a note of the last song
-        not heard right): servoed again before the next song, as the aim drifts over a session."""
+        """Arms whose aim the ear doubts (a strike not heard right): servoed again before the next song."""
 
     # --- telling -------------------------------------------------------------------------------------
     def _tell(self, event: PlayEvent) -> None:
@@ -240,10 +236,9 @@ class Performer:
         return self._targets_at(self.T_torso_instrument)
 
     def _reaches_every_bar(self, T: np.ndarray) -> bool:
-        """Whether an arm reaches every bar of the instrument at `T`: as corrected once the servo has
-        measured the arms (near the region's edge that decides it: the model's arm and the camera's own
-        error disagree with the real ones by degrees), else as modelled; before the servo has measured
-        them, an instrument near the region is taken as reachable and `prepare` decides after the servo."""
+        """Whether an arm reaches every bar of the instrument at `T`: as corrected once the servo has measured
+        the arms (near the region's edge the model's arm and the camera disagree with the real ones by
+        degrees), else as modelled; before that, one near the region is reachable and `prepare` decides."""
         if not self.servo_enabled:
             return all(t.sides for t in bar_targets(T, self.instrument, table=self.table))
         return not self.estimates or all(t.sides for t in self._targets_at(T))
@@ -252,8 +247,9 @@ class Performer:
         """Every bar's target for the instrument at `T`, with the servo's corrections (if servoing)."""
         estimates: dict[Side, ArmEstimate | None] = (
             {s: self.estimates.get(s) for s in SIDES} if self.servo_enabled else dict.fromkeys(SIDES))
-        return corrected_targets(T, self.instrument, estimates, self.table,
-                                 hover_height=self.config.hover_height, lower_by=self.config.lower_by)
+        return corrected_targets(T, self.instrument, estimates, self.table, hover_height=self.config.hover_height,
+                                 lower_by=self.config.lower_by, lateness=self.contact_lateness,
+                                 height_errors=self.wrists.height_errors(estimates, T, self.instrument))
 
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
         # Each arm as it plays: the servo's estimate, or the model as it is (without servoing).
@@ -332,8 +328,6 @@ class Performer:
         # (unservoed, many strikes miss their bar: their timing says nothing)
         with self.wrists.reading(self.motion) if self.servo_enabled else nullcontext():
             self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
-        for side, late in self.wrists.lateness().items():
-            self.contact_lateness[side] = self.contact_lateness.get(side, 0.0) + late
         try:
             if not strikes:
                 raise ValueError("the learning strikes were not played")
@@ -343,6 +337,10 @@ class Performer:
             self.ear_problem = str(exc)
             self._tell(Status(self.robot.time(), f"I cannot check my notes by ear: {exc}"))
             return
+        finally:  # what the wrists felt, and (if the ear could tell) which bars were struck
+            heard = None if self.bar_sounds is None or self.ear_problem else self.bar_sounds.learned
+            late = self.wrists.learn(self.T_torso_instrument, self.instrument, heard)
+            self.contact_lateness.update({s: self.contact_lateness.get(s, 0.0) + d for s, d in late.items()})
         self.ear_problem = None
         self._tell(Status(self.robot.time(), f"I know how my bars sound: {self.bar_sounds.describe()}"))
         self.doubted |= {n.planned.side for n in tuning.notes if not self.bar_sounds.learned[n.planned.bar]}
@@ -441,6 +439,8 @@ class Performer:
         for action in actions:
             latency = self.robot.command_latency if action.kind != "listen" else 0.0
             self._glance(action.time - latency)
+            if action.kind == "strike":  # waiting at its bar: how far the arm hangs below its command
+                self.motion.learn_sag(action.sides)
             self.motion.wait_until(action.time - latency)  # a real robot starts moving this long after the call
             if action.kind == "listen":
                 listening.listen(action, plan, report)
@@ -477,6 +477,7 @@ class Performer:
                 sides = self._slipped()
                 for s in sides:  # a beater that slipped starts afresh
                     self.estimates.pop(s, None)
+                    self.wrists.forget(s)
             if sides:
                 report.reservos += 1
                 result = self.servo(sides)

@@ -10,6 +10,7 @@ from typing import Literal, Protocol, get_args
 import numpy as np
 
 from nao_guide.core.kinematics.bar_move import DEFAULT_MOVE, MoveConfig
+from nao_guide.core.kinematics.sag import DEFAULT_SAG, SagConfig
 from nao_guide.core.music.listening import DEFAULT_LISTENING, Heard, ListeningConfig, NoteCheck
 from nao_guide.core.player import PlannedStrike
 from nao_guide.core.servo import DEFAULT_SERVO, ServoConfig
@@ -40,9 +41,13 @@ class PlayConfig:
     thesis' 2 cm); playing waits 5 mm higher, which widens the heights a strike forgives: measured in the
     simulation, a head from 12 mm low to 1 mm high still strikes cleanly from 25 mm, from 6 mm low to 1 mm
     high from 20 mm."""
-    lower_by: float = 0.0055
-    """The head waits this much below `hover_height` (the middle of that window): a strike that falls short
-    is a missed note, one a few millimetres deeper only sounds louder."""
+    lower_by: float = 0.008
+    """The head waits this much below `hover_height`: a strike that falls short is a missed note, one a few
+    millimetres deeper only sounds louder. Since the arms' sag is taken off their commands (sag.py) the head
+    waits where the estimate puts it, no longer the sag's 3-5 mm lower; measured in the lab (bench play's
+    eight trials, 446 notes, with the blows' heights and the late wrists' longer hold): 423 right and 8
+    stray contacts at 5.5 mm, 431 and 26 at 7 mm, 435 and 42 at 8 mm (without the sag taken off, 431 and 28
+    at 5.5 mm)."""
     settle: float = 0.12
     """After a servo move, at least this long before a frame is taken..."""
     settle_max: float = 1.0
@@ -57,6 +62,8 @@ class PlayConfig:
     bars: from the servo's last bar to the song's first, a plain move dragged the head across the bars)."""
     moves: MoveConfig = DEFAULT_MOVE
     """Moves between bars while playing: lifted and timed so the lagging arm clears the bars in between."""
+    sag: SagConfig = DEFAULT_SAG
+    """How the arms' sag under gravity is learnt from their encoders and taken off their commands."""
     start_gap: float = 0.4
     """From the arms reaching their first bars to the first strike."""
     poll: float = 0.02

@@ -11,17 +11,28 @@ speed until the bar stops the head, and its speed falls to nothing from one read
 the robot plays its bars once to learn their sound, it reads its wrists every few milliseconds through
 each strike, and each arm's strikes then start earlier (or later) by the median of (the moment its flick
 was stopped - the predicted contact).
+
+Where the flick was stopped tells how high the head really waits at that bar: at the angle its wrist had
+when the blow stopped it, the real head was on the bar's top (`Blow`), and the servo's estimate puts it some height
+above or below it there. That difference, bar by bar and arm by arm (`height_errors`, with the estimate as
+it is then: a later servo changes it), is what the estimate gets wrong there (a posture between its looks,
+the arm's sag and lag through the flick): the strikes after it wait that much higher or lower
+(`corrected_targets`). A bar the ear did not hear struck had its head too high to reach it; it waits lower.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from nao_guide.core.nao_model import Side
+from nao_guide.core.frames import apply
+from nao_guide.core.instrument import Instrument
+from nao_guide.core.kinematics.model import WRIST_YAW
+from nao_guide.core.nao_model import BEATER_HEAD_RADIUS, Side, arm_joint_names
+from nao_guide.core.servo import ArmEstimate
 from nao_guide.performer.motion import Motion
 from nao_guide.performer.records import PerformanceReport
 from nao_guide.performer.schedule import Action
@@ -37,6 +48,13 @@ MIN_STRIKES = 4
 """Strikes an arm must have been read through before its strikes are timed anew."""
 MAX_SHIFT = 0.04
 """A blow seen more than this (s) from its prediction is not the blow (a miss, a bad reading): left out."""
+PRESSED = 0.5
+"""At its deepest a stopped head has pressed the bar down this share of the bar's give."""
+MISSED_STEP = 0.0015
+"""A flick not stopped by its bar: its head waits this much (m) lower than where it would just have
+reached the bar at the flick's deepest."""
+MAX_HEIGHT_ERROR = 0.006
+"""Height errors (m) are taken up to this size (a larger one is a bad reading, or a servo to do again)."""
 
 
 @dataclass
@@ -48,7 +66,22 @@ class _Strike:
     """When the blow was predicted (robot time: the note's onset)."""
     sign: float
     """+1 if the flick turns WristYaw up, -1 if down."""
+    bar: int
+    hover: np.ndarray
+    """The arm's posture before and after the flick."""
     reads: list[tuple[float, float]] = field(default_factory=list)
+
+    def posture(self, at: float | None = None) -> np.ndarray | None:
+        """The arm's posture at time `at` of the flick (None: at its deepest reading); None with too few
+        readings."""
+        if len(self.reads) < 3:
+            return None
+        q = self.hover.copy()
+        if at is None:
+            q[WRIST_YAW] = max((r[1] for r in self.reads), key=lambda a: self.sign * a)
+        else:
+            q[WRIST_YAW] = float(np.interp(at, [r[0] for r in self.reads], [r[1] for r in self.reads]))
+        return q
 
     def stopped(self) -> float | None:
         """When the flick was stopped, if it was: in the first reading interval whose speed fell below
@@ -67,6 +100,29 @@ class _Strike:
         return float(t[k - 1] + (max(travel[k - 1], 0.0) + max(travel[k], 0.0)) / fastest[k - 1])
 
 
+@dataclass(frozen=True)
+class Blow:
+    """What one strike's wrist readings say of its bar: the arm's posture when the flick was stopped (at its
+    deepest, for a head that did not reach the bar), and how high the real head was above the bar's top
+    there (m; at most that high, or, `reached` False, at least that high)."""
+
+    posture: np.ndarray
+    height: float
+    reached: bool
+
+
+def _blow(strike: _Strike, instrument: Instrument, heard: Sequence[bool] | None) -> Blow | None:
+    """A blow stopped on a bar heard struck: the head was on the bar (pressing into its give) when the flick
+    was stopped (a stiff arm goes on pressing the head into the bar after). A bar the ear did not hear: the
+    head stayed above it even at the flick's deepest. Otherwise: nothing known."""
+    if heard is not None and not heard[strike.bar]:
+        q = strike.posture()
+        return None if q is None else Blow(q, 0.0, False)
+    stopped = strike.stopped()
+    q = None if stopped is None else strike.posture(stopped)
+    return None if q is None else Blow(q, -PRESSED * instrument.give, True)
+
+
 class WristWatch:
     """While `reading`, reads the wrists through the strikes it is told of (`started`, then `tick` as time
     passes), and says how much later than predicted each arm's strikes met the bar (`lateness`)."""
@@ -75,6 +131,10 @@ class WristWatch:
         self.robot = robot
         self._strikes: dict[Side, list[_Strike]] = {}
         self._on = False
+        self.blows: dict[tuple[Side, int], Blow] = {}
+        """What the last learning strike of each arm at each bar felt of its bar's height..."""
+        self._blows_at: np.ndarray | None = None
+        """... with the instrument standing here."""
 
     @contextmanager
     def reading(self, motion: Motion) -> Iterator[None]:
@@ -97,9 +157,10 @@ class WristWatch:
             side = report.notes[i].planned.side
             wrist = action.angles[:, action.names.index(side.prefix + "WristYaw")]
             deepest = wrist[int(np.argmax(np.abs(wrist - wrist[-1])))]  # it ends on the hover it began from
+            hover = action.angles[-1, [action.names.index(n) for n in arm_joint_names(side)]]
             self._strikes.setdefault(side, []).append(_Strike(
                 action.time, action.time + float(action.times[-1]), report.notes[i].onset,
-                1.0 if deepest > wrist[-1] else -1.0))
+                1.0 if deepest > wrist[-1] else -1.0, report.notes[i].planned.bar, hover.copy()))
 
     def tick(self, now: float) -> None:
         """Read the wrists of the strikes running now."""
@@ -107,10 +168,47 @@ class WristWatch:
             if strikes and strikes[-1].start <= now <= strikes[-1].end:
                 strikes[-1].reads.append((now, float(self.robot.joint_positions((side.prefix + "WristYaw",))[0])))
 
+    def learn(self, T_torso_instrument: np.ndarray | None, instrument: Instrument,
+              heard: Sequence[bool] | None = None) -> dict[Side, float]:
+        """Take in the strikes read: what each says of its bar's height (`blows`; `heard[bar]`: the ear heard
+        that bar struck, if it can tell), and how much later than predicted each arm's strikes met the bar
+        (`lateness`)."""
+        if T_torso_instrument is not None:
+            if self._blows_at is None or not np.allclose(self._blows_at, T_torso_instrument):
+                self.blows.clear()
+            self._blows_at = T_torso_instrument.copy()
+            for side, strikes in self._strikes.items():
+                for strike in strikes:
+                    blow = _blow(strike, instrument, heard)
+                    if blow is not None:
+                        self.blows[(side, strike.bar)] = blow
+        return self.lateness()
+
+    def height_errors(self, estimates: Mapping[Side, ArmEstimate | None], T_torso_instrument: np.ndarray,
+                      instrument: Instrument) -> dict[tuple[Side, int], float]:
+        """How much lower (m) each arm's head waits at each bar it struck than its estimate (None: the model)
+        says there, from the blows felt with the instrument where it stands (none if it has moved since)."""
+        if self._blows_at is None or not np.allclose(self._blows_at, T_torso_instrument):
+            return {}
+        out = {}
+        for (side, bar), blow in self.blows.items():
+            estimate = estimates.get(side) or ArmEstimate(side)
+            top = apply(T_torso_instrument, instrument.sweet_spot(bar))
+            believed = float(T_torso_instrument[:3, 2] @ (estimate.head(blow.posture) - top)) - BEATER_HEAD_RADIUS
+            # A stopped blow only says the head was at least that low: an arm that goes on pressing the head
+            # into the bar (a stiff one, the command well below the top) stops later, and looks higher.
+            error = max(believed - blow.height, 0.0) if blow.reached else min(believed, 0.0) - MISSED_STEP
+            out[(side, bar)] = float(np.clip(error, -MAX_HEIGHT_ERROR, MAX_HEIGHT_ERROR))
+        return out
+
+    def forget(self, side: Side) -> None:
+        """`side`'s beater moved in its hand: its blows say nothing of where its head waits now."""
+        self.blows = {k: v for k, v in self.blows.items() if k[0] is not side}
+
     def lateness(self) -> dict[Side, float]:
         """How much later (s) than predicted each arm's strikes met the bar: the median over its strikes
         whose blow was seen (arms with too few are left out). The strikes are forgotten: the next ones are
-        predicted with this taken in."""
+        predicted with this taken in (call `learn` to take in their heights too)."""
         out = {}
         for side, strikes in self._strikes.items():
             shifts = [t - s.contact for s in strikes if (t := s.stopped()) is not None]
@@ -121,4 +219,15 @@ class WristWatch:
         return out
 
 
-__all__ = ["MAX_SHIFT", "MIN_FLICK", "MIN_STRIKES", "STOPPED", "WATCH_POLL", "WristWatch"]
+__all__ = [
+    "MAX_HEIGHT_ERROR",
+    "MAX_SHIFT",
+    "MIN_FLICK",
+    "MIN_STRIKES",
+    "MISSED_STEP",
+    "PRESSED",
+    "STOPPED",
+    "WATCH_POLL",
+    "Blow",
+    "WristWatch",
+]

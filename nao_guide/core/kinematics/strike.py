@@ -51,7 +51,9 @@ class StrikeConfig:
     head that was still on its way. Measured in the lab world (bench trial 0, hover raised 0 / 2 / 4 mm, 27
     notes each): 26 / 17 / 10 right with 10 ms, 27 / 24 / 11 with 25 ms, 27 / 24 / 15 with 40 ms, 27 / 25 /
     16 with 70 ms. Each 10 ms makes a strike that much longer (20 ms keeps every shipped song playable at
-    1.1 times its tempo, with the rebound's return onto hover), and a head left too long on a bar damps it."""
+    1.1 times its tempo, with the rebound's return onto hover), and a head left too long on a bar damps it.
+    An arm whose wrist was read to lag its servo model (performer/wrist.py) holds its lag longer still
+    (`corrected_targets`' `lateness`)."""
     key_interval: float = 0.005
     """Time between trajectory keys: dense enough that the robot's interpolation does not matter."""
     max_flick_tilt: float = math.radians(40.0)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 
@@ -159,13 +160,21 @@ def reference_posture(side: Side, target: np.ndarray, table: ReachTable | None) 
 def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
                       estimates: Mapping[Side, ArmEstimate | None], table: ReachTable | None = None, *,
                       hover_height: float | None = None, lower_by: float = 0.0,
+                      height_errors: Mapping[tuple[Side, int], float] | None = None,
+                      lateness: Mapping[Side, float] | None = None,
                       strike_config: StrikeConfig = DEFAULT_STRIKE) -> tuple[BarTarget, ...]:
     """Every bar's target (as `kinematics.bar_targets`) with each arm's estimate applied at that bar's
     posture. An arm with estimate None is used as the model says (no servoing). `hover_height` overrides
-    the instrument's; `lower_by` puts the head that much lower than the hover point (see PlayConfig)."""
+    the instrument's; `lower_by` puts the head that much lower than the hover point (see PlayConfig), less
+    what `height_errors` says the real head waits lower than its estimate there (`bar_height_errors`).
+    `lateness`: how much later (s) than the strike's servo model each arm's blows come; its strikes hold
+    their bottom that much longer (the wrist must get there before the command turns back)."""
     height = instrument.hover_height if hover_height is None else hover_height
     normal = T_torso_instrument[:3, 2].copy()
     n = len(instrument.bars)
+    lowered = {side: lower_by - bar_height_errors(height_errors or {}, side, n) for side in SIDES}
+    strike_configs = {side: replace(strike_config, contact_hold=strike_config.contact_hold
+                                    + max(0.0, (lateness or {}).get(side, 0.0))) for side in SIDES}
     out = []
     for bar in instrument.bars:
         surface = apply(T_torso_instrument, instrument.sweet_spot(bar.index))
@@ -176,14 +185,15 @@ def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
         for side in SIDES:
             estimate = estimates.get(side)
             try:
+                lower = float(lowered[side][bar.index])
                 if estimate is None:
-                    correction = Correction(cartesian_offset=np.array([0.0, 0.0, lower_by]))
+                    correction = Correction(cartesian_offset=np.array([0.0, 0.0, lower]))
                     solution = (table.solve(side, hover, correction=correction) if table is not None
                                 else solve_ik(side, hover, correction=correction))
                 else:
-                    solution, correction = corrected_solution(estimate, hover, table, lower_by)
+                    solution, correction = corrected_solution(estimate, hover, table, lower)
                 strike = plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
-                                     config=strike_config)
+                                     config=strike_configs[side])
             except (Unreachable, StrikeError) as exc:
                 problems[side] = str(exc)
                 continue
@@ -193,6 +203,15 @@ def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
                              give=instrument.give, default_side=default_side(bar.index, n), solutions=solutions,
                              strikes=strikes, problems=problems))
     return tuple(out)
+
+
+def bar_height_errors(errors: Mapping[tuple[Side, int], float], side: Side, n_bars: int) -> np.ndarray:
+    """How much lower than its estimate `side`'s head waits at each bar (m): where measured, as measured;
+    between measured bars, interpolated; beyond them, the nearest one's; with none, zero."""
+    known = sorted((bar, e) for (s, bar), e in errors.items() if s is side and 0 <= bar < n_bars)
+    if not known:
+        return np.zeros(n_bars)
+    return np.interp(np.arange(n_bars), [b for b, _ in known], [e for _, e in known])
 
 
 # --- which bars, and the views ----------------------------------------------------------------------------
