@@ -232,8 +232,7 @@ class Performer:
     # --- planning --------------------------------------------------------------------------------------
     def targets(self) -> tuple[BarTarget, ...]:
         """Every bar's target where the instrument stands, with the servo's corrections (if servoing)."""
-        assert self.T_torso_instrument is not None
-        return self._targets_at(self.T_torso_instrument)
+        return self._targets_at(self._pose())
 
     def _reaches_every_bar(self, T: np.ndarray) -> bool:
         """Whether an arm reaches every bar of the instrument at `T`: as corrected once the servo has measured
@@ -261,15 +260,16 @@ class Performer:
                           self.config.moves)
 
     def _bar_surfaces(self) -> list[BarSurface]:
-        assert self.T_torso_instrument is not None
-        return bar_surfaces(self.T_torso_instrument, self.instrument)
+        return bar_surfaces(self._pose(), self.instrument)
+
+    def _pose(self) -> np.ndarray:
+        assert self.T_torso_instrument is not None, "perceive() must find the instrument first"
+        return self.T_torso_instrument
 
     def _travel(self, goals: Mapping[Side, np.ndarray], heads: Mapping[Side, Head], speed: float,
                 minimum: float, head_yaw: float | None = None) -> list[str]:
         """Arms to `goals` over the bars where the instrument was perceived (Motion.travel)."""
-        assert self.T_torso_instrument is not None
-        return self.motion.travel(goals, heads, speed, minimum, self._bar_surfaces(), self.T_torso_instrument[:3, 2],
-                                  head_yaw)
+        return self.motion.travel(goals, heads, speed, minimum, self._bar_surfaces(), self._pose()[:3, 2], head_yaw)
 
     # --- playing ---------------------------------------------------------------------------------------
     def prepare(self, report: PerformanceReport | None = None) -> bool:
@@ -328,17 +328,18 @@ class Performer:
         # (unservoed, many strikes miss their bar: their timing says nothing)
         with self.wrists.reading(self.motion) if self.servo_enabled else nullcontext():
             self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
+        heard = None
         try:
             if not strikes:
                 raise ValueError("the learning strikes were not played")
             self.bar_sounds = learn_bar_sounds([(x, onset, bar) for x, _, onset, bar in strikes], self.instrument,
                                                strikes[0][1], self.config.listening, self.bar_sounds)
+            heard = self.bar_sounds.learned
         except ValueError as exc:
             self.ear_problem = str(exc)
             self._tell(Status(self.robot.time(), f"I cannot check my notes by ear: {exc}"))
             return
         finally:  # what the wrists felt, and (if the ear could tell) which bars were struck
-            heard = None if self.bar_sounds is None or self.ear_problem else self.bar_sounds.learned
             late = self.wrists.learn(self.T_torso_instrument, self.instrument, heard)
             self.contact_lateness.update({s: self.contact_lateness.get(s, 0.0) + d for s, d in late.items()})
         self.ear_problem = None
@@ -433,8 +434,7 @@ class Performer:
         actions = schedule(plan, start, targets, timing, t0, cfg.listening.listen_after)
         for note in report.notes[start:]:
             note.onset = t0 + note.planned.time - part[0].time
-        assert self.T_torso_instrument is not None
-        self.move_watch = MoveWatch(self.T_torso_instrument, cfg.moved, self.glances)
+        self.move_watch = MoveWatch(self._pose(), cfg.moved, self.glances)
         self.lookout.reset()
         for action in actions:
             latency = self.robot.command_latency if action.kind != "listen" else 0.0
@@ -489,11 +489,9 @@ class Performer:
 
     def _slipped(self) -> list[Side]:
         """One look at both beaters over their E bars: the arms whose head is not where the estimate says."""
-        assert self.T_torso_instrument is not None
-        servo = VisualServo(self.T_torso_instrument, self.instrument, self.calibration, self.table,
-                            self.config.servo, estimates=self.estimates)
-        return self.recovery.slipped(servo, self.estimates, self._bar_surfaces(), self.T_torso_instrument[:3, 2],
-                                     self.on_heads)
+        servo = VisualServo(self._pose(), self.instrument, self.calibration, self.table, self.config.servo,
+                            estimates=self.estimates)
+        return self.recovery.slipped(servo, self.estimates, self._bar_surfaces(), self._pose()[:3, 2], self.on_heads)
 
 
 __all__ = ["Performer"]

@@ -13,11 +13,12 @@ each strike, and each arm's strikes then start earlier (or later) by the median 
 was stopped - the predicted contact).
 
 Where the flick was stopped tells how high the head really waits at that bar: at the angle its wrist had
-when the blow stopped it, the real head was on the bar's top (`Blow`), and the servo's estimate puts it some height
-above or below it there. That difference, bar by bar and arm by arm (`height_errors`, with the estimate as
-it is then: a later servo changes it), is what the estimate gets wrong there (a posture between its looks,
-the arm's sag and lag through the flick): the strikes after it wait that much higher or lower
-(`corrected_targets`). A bar the ear did not hear struck had its head too high to reach it; it waits lower.
+when the blow stopped it, the real head was on the bar's top (`Blow`), where the servo's estimate may put it
+still above the bar. That difference, bar by bar and arm by arm (`height_errors`, with the estimate as it is
+then: a later servo changes it), is what the estimate gets wrong there (a posture between its looks, the
+arm's lag through the flick): the strikes after it wait that much higher (`corrected_targets`). A blow can
+only show a head lower than the estimate says (an arm that goes on pressing the head into the bar stops
+later, and would look higher). A bar the ear did not hear struck had its head too high: it waits lower.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ MIN_STRIKES = 4
 MAX_SHIFT = 0.04
 """A blow seen more than this (s) from its prediction is not the blow (a miss, a bad reading): left out."""
 PRESSED = 0.5
-"""At its deepest a stopped head has pressed the bar down this share of the bar's give."""
+"""When its flick is stopped, a head has pressed its bar down this share of the bar's give."""
 MISSED_STEP = 0.0015
 """A flick not stopped by its bar: its head waits this much (m) lower than where it would just have
 reached the bar at the flick's deepest."""
