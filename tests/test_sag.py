@@ -90,3 +90,13 @@ def test_a_command_holds_its_posture(delta_deg: list[float]) -> None:
     held = command + field(wanted)
     assert float(np.max(np.abs(held - wanted))) < math.radians(0.05)
     np.testing.assert_allclose(sag.posture(LEFT, command, 0.0), wanted, atol=math.radians(0.05))
+
+
+def test_many_postures_at_once_as_each_alone() -> None:
+    """A trajectory's keys are taken off in one call, each as it would be alone."""
+    sag = SagMap()
+    for d in (-10.0, 0.0, 10.0):
+        q = POSTURE + np.radians([d, 0.0, 0.0, 0.0, 0.0])
+        sag.observe(LEFT, 0.0, q - field(q), q)
+    keys = np.array([POSTURE + np.radians([d, 0.0, 0.0, 0.0, 0.0]) for d in (-12.0, -3.0, 4.0, 15.0)])
+    np.testing.assert_allclose(sag.command(LEFT, keys, 1.0), [sag.command(LEFT, k, 1.0) for k in keys])

@@ -59,8 +59,7 @@ class Motion:
         arms = [(side, [names.index(n) for n in arm_joint_names(side)]) for side in nm.SIDES
                 if all(n in names for n in arm_joint_names(side))]
         for side, cols in arms:
-            for row in angles:
-                row[cols] = self.sag.command(side, row[cols], now)
+            angles[:, cols] = self.sag.command(side, angles[:, cols], now)
         clamped = np.array([nm.clamp_angles(names, row) for row in angles])
         end = float(self.robot.start_trajectory(names, times, clamped))
         for side, _ in arms:

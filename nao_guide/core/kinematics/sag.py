@@ -76,7 +76,8 @@ class SagMap:
         return len(self._samples.get(side, ()))
 
     def sag(self, side: Side, posture: np.ndarray, now: float) -> np.ndarray:
-        """Expected `read - commanded` (rad) of the arm holding `posture`; zeros before anything is learnt."""
+        """Expected `read - commanded` (rad) of the arm holding `posture` (one, or one a row); zeros before
+        anything is learnt. Beyond the postures seen, the nearest one's."""
         posture = np.asarray(posture, float)
         samples = self._samples.get(side)
         if not self.config.enabled or not samples:
@@ -85,10 +86,10 @@ class SagMap:
         P = np.array([s.posture for s in samples])
         S = np.array([s.sag for s in samples])
         age = now - np.array([s.time for s in samples])
-        d2 = np.sum((P - posture) ** 2, axis=1)
+        d2 = np.sum((posture[..., None, :] - P) ** 2, axis=-1)
         log_w = -0.5 * d2 / cfg.width ** 2 - math.log(2.0) * np.maximum(age, 0.0) / cfg.half_life
-        w = np.exp(log_w - np.max(log_w))  # the nearest sample always counts (constant beyond the samples)
-        return np.asarray(w @ S / np.sum(w))
+        w = np.exp(log_w - np.max(log_w, axis=-1, keepdims=True))  # the nearest sample always counts
+        return np.asarray(w @ S / np.sum(w, axis=-1, keepdims=True))
 
     def command(self, side: Side, posture: np.ndarray, now: float) -> np.ndarray:
         """What to command for the arm to hold `posture`."""
