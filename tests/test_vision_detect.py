@@ -116,6 +116,17 @@ def test_a_black_frame_is_too_dark(world, ours):
     assert "light" in det.message
 
 
+def test_sensor_noise_over_black_is_too_dark_not_a_missing_instrument(world, ours):
+    # A NAO's camera at full gain in a dark room: grain up to grey level ~50, nothing under it (bench vision's
+    # dark preset met such frames; they were reported as "too few matches ... put the instrument in front").
+    frame = frame_at(world, ACCEPTED.nominal_pose())
+    grain = np.random.default_rng(0).normal(18.0, 12.0, frame.bgr.shape).clip(0, 255).astype(np.uint8)
+    det = ours.detect(CameraImage(grain, frame.time, frame.T_torso_camera))
+    assert not det.found and det.reason is Reason.TOO_DARK and "light" in det.message
+    dim = np.clip(frame.bgr.astype(np.float32) * 0.35 + grain * 0.5, 0, 255).astype(np.uint8)  # dim but there
+    assert ours.detect(CameraImage(dim, frame.time, frame.T_torso_camera)).reason is not Reason.TOO_DARK
+
+
 def test_a_frame_of_the_wrong_size_says_so(world, ours):
     frame = frame_at(world, ACCEPTED.nominal_pose())
     small = CameraImage(np.ascontiguousarray(frame.bgr[::2, ::2]), frame.time, frame.T_torso_camera)

@@ -42,6 +42,8 @@ from nao_guide.robot.sim.world import VISITOR_DROP_X, VISITOR_DROP_Y, VISITOR_DR
 
 SUCCESS_MM = 10.0
 """A trial succeeds when the instrument is found and its centre is within this of the truth."""
+CLOSE_MM = 5.0
+"""The issue's tighter bar, reported beside SUCCESS_MM in the torso and in the camera frame."""
 BENCH_PRESETS = tuple(p for p in LIGHT_PRESETS if p != "custom")
 SINGLE_KEYFRAME = "overhead"
 
@@ -101,6 +103,10 @@ class Outcome:
     keyframe: str
     inliers: int
     wall_ms: float = math.nan
+    message: str = ""
+    camera_error_mm: float = math.nan
+    """Centre error in the frame of the true camera: the detector's own error, without the camera's pose on the
+    head (which the robot only knows from its encoders and the nominal mount)."""
 
 
 @dataclass
@@ -111,15 +117,19 @@ class _Record:
     track_modes: list[str] = field(default_factory=list)
 
 
-def _errors(det: Detection, T_true: np.ndarray) -> tuple[float, float]:
-    if not det.found or det.T_torso_instrument is None:
-        return math.nan, math.nan
+def _errors(det: Detection, T_true: np.ndarray, T_camera_true: np.ndarray) -> tuple[float, float, float]:
+    """Centre error (mm) and yaw error (degrees) in the torso frame, and centre error (mm) from the true
+    camera."""
+    if not det.found or det.T_torso_instrument is None or det.T_camera_instrument is None:
+        return math.nan, math.nan, math.nan
     err = float(np.linalg.norm(det.T_torso_instrument[:3, 3] - T_true[:3, 3])) * 1000
     dyaw = planar_yaw(det.T_torso_instrument) - planar_yaw(T_true)
-    return err, abs(math.degrees(math.atan2(math.sin(dyaw), math.cos(dyaw))))
+    in_camera = np.linalg.solve(T_camera_true, T_true)[:3, 3]
+    cam_err = float(np.linalg.norm(det.T_camera_instrument[:3, 3] - in_camera)) * 1000
+    return err, abs(math.degrees(math.atan2(math.sin(dyaw), math.cos(dyaw)))), cam_err
 
 
-def _timed(detector: InstrumentDetector, T_true: np.ndarray, run: Callable[[CameraImage], Detection],
+def _timed(detector: InstrumentDetector, truth: tuple[np.ndarray, np.ndarray], run: Callable[[CameraImage], Detection],
            frame: CameraImage) -> tuple[Outcome, Detection]:
     """Run one detection (or tracked frame) and score it; one-time work (synthesised views made on first use,
     then cached) is not counted in its time."""
@@ -128,9 +138,9 @@ def _timed(detector: InstrumentDetector, T_true: np.ndarray, run: Callable[[Came
     det = run(frame)
     wall = time.perf_counter() - t0 - (detector.preparation_s - before)
     cpu = time.thread_time() - c0 - (detector.preparation_cpu_s - before_cpu)
-    err, yaw = _errors(det, T_true)
+    err, yaw, cam_err = _errors(det, *truth)
     return Outcome(det.found, err, yaw, cpu * 1000, "" if det.found else str(det.reason), det.quality.keyframe,
-                   det.quality.inliers, wall * 1000), det
+                   det.quality.inliers, wall * 1000, det.message, cam_err), det
 
 
 def _sample_pose(rng: np.random.Generator, region: str, c: Conditions, z: float) -> np.ndarray:
@@ -182,6 +192,9 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
     def rate(items: list[tuple[Outcome, Trial]]) -> float | None:
         return round(sum(ok(o) for o, _ in items) / len(items), 4) if items else None
 
+    def share(close: Callable[[Outcome], bool]) -> float | None:
+        return round(sum(o.found and close(o) for o, _ in in_view) / len(in_view), 4) if in_view else None
+
     found = [o for o, _ in in_view if o.found]
     reasons: dict[str, int] = {}
     for o, _ in in_view:
@@ -191,7 +204,11 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
         "trials": len(in_view),
         "success_rate": rate(in_view),
         "found_rate": round(len(found) / len(in_view), 4) if in_view else None,
+        "within_5mm_rate": share(lambda o: o.error_mm < CLOSE_MM),
         "position_error_mm": _stats([o.error_mm for o in found]),
+        "camera_frame": {"success_rate": share(lambda o: o.camera_error_mm < SUCCESS_MM),
+                         "within_5mm_rate": share(lambda o: o.camera_error_mm < CLOSE_MM),
+                         "position_error_mm": _stats([o.camera_error_mm for o in found])},
         "yaw_error_deg": _stats([o.yaw_deg for o in found]),
         "detect_ms": _stats([o.ms for o, _ in in_view]),
         "track_ms": _stats([o.ms for o in track]) if track else _stats([o.ms for o, _ in in_view]),
@@ -204,7 +221,7 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
                         if out else None},
         "failures": [{"trial": t.index, "lighting": t.lighting, "region": t.region,
                       "found": o.found, "error_mm": None if math.isnan(o.error_mm) else round(o.error_mm, 2),
-                      "reason": o.reason, "keyframe": o.keyframe, "inliers": o.inliers}
+                      "reason": o.reason, "message": o.message, "keyframe": o.keyframe, "inliers": o.inliers}
                      for o, t in in_view if not ok(o)][:25],
     }
     return result
@@ -252,6 +269,7 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
         else None,
         "position_error_mm": _stats([o.error_mm for o in rec.track if o.found]),
         "yaw_error_deg": _stats([o.yaw_deg for o in rec.track if o.found]),
+        "camera_frame_position_error_mm": _stats([o.camera_error_mm for o in rec.track if o.found]),
     }
     for key in ("baseline", "single_keyframe", "baseline_single_keyframe"):
         summary = _summary(rec.outcomes[key], rec.trials, None)
@@ -292,8 +310,9 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
                 sim.place_instrument(T)
                 preset = BENCH_PRESETS[i % len(BENCH_PRESETS)]
                 sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
+                sim.settle_camera()
                 frame = robot.camera_image()
-                outcomes.append(_timed(detector, sim.true_instrument_pose(), detector.detect, frame)[0])
+                outcomes.append(_timed(detector, _truth(sim), detector.detect, frame)[0])
                 i += 1
         finally:
             robot.close()
@@ -324,6 +343,11 @@ def _save_failure(folder: Path, trial: Trial, bgr: np.ndarray, outcome: Outcome)
             "region": trial.region, "noise": trial.noise, "blur": trial.blur, "exposure": trial.exposure,
             "clutter": trial.clutter, "height": trial.height, "outcome": asdict(outcome)}
     (folder / f"{stem}.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
+
+
+def _truth(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
+    """The instrument and the camera, where they are from the robot's (leaning) torso."""
+    return sim.true_instrument_pose(), sim.true_camera_pose()
 
 
 def _detector(kset: KeyFrameSet, config: PipelineConfig) -> InstrumentDetector:
@@ -361,9 +385,10 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                 rec.trials.append(trial)
                 sim.place_instrument(T)
                 sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
+                sim.settle_camera()
                 frame = robot.camera_image()
                 tracker = InstrumentTracker(detectors["primary"])
-                truth = sim.true_instrument_pose()  # where it is from the robot's leaning torso
+                truth = _truth(sim)
                 primary, _ = _timed(detectors["primary"], truth, tracker.update, frame)
                 rec.outcomes["primary"].append(primary)
                 wrong = (primary.found and primary.error_mm >= SUCCESS_MM) if regions[i] == "out_of_view" else \
@@ -379,7 +404,7 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                         T[:3, :3] = rot_z(rng.uniform(-turn, turn)) @ T[:3, :3]
                         T[:2, 3] += rng.uniform(-step, step, 2)
                         sim.place_instrument(T)
-                        outcome, det = _timed(detectors["primary"], sim.true_instrument_pose(), tracker.update,
+                        outcome, det = _timed(detectors["primary"], _truth(sim), tracker.update,
                                               robot.camera_image())
                         rec.track.append(outcome)
                         rec.track_modes.append(det.mode)

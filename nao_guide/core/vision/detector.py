@@ -106,7 +106,7 @@ class InstrumentDetector:
                 frame, Reason.WRONG_SIZE, f"the camera image is {w}x{h} but the calibration is for "
                 f"{cal.width}x{cal.height}: set the camera to {cal.width}x{cal.height} or calibrate at this size", t0)
         gray = to_gray(frame.bgr)
-        problem = exposure(gray).problem()
+        problem = exposure(gray, seen=True).problem()
         if problem:
             reason = Reason.TOO_DARK if "dark" in problem else Reason.TOO_BRIGHT
             return Features.empty(self.config.features), not_found(frame, reason, problem, t0)

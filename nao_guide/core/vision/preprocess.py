@@ -17,6 +17,12 @@ import numpy as np
 
 DARK_P99 = 18
 """An image whose brightest 1 % of pixels are below this grey level (0..255) holds nothing to match."""
+SEEN_SIZE = (80, 60)
+"""The image averaged down to this many pixels: what is there once the sensor's noise is averaged out."""
+FLAT_SPREAD = 20
+"""... and a dim one whose averaged-down grey levels span less than this (between the darkest and brightest
+1 %) is sensor noise over black: at full gain in a dark room a NAO's camera delivers grain that reaches
+grey level 50, with nothing under it."""
 BRIGHT_P1 = 245
 """... and one whose darkest 1 % are above this is washed out."""
 MAX_GAIN = 10.0
@@ -39,10 +45,12 @@ class Exposure:
     mean: float
     p1: float
     p99: float
+    seen_spread: float = 255.0
+    """p99 - p1 of the image averaged down to SEEN_SIZE (only when `exposure(..., seen=True)`)."""
 
     @property
     def too_dark(self) -> bool:
-        return self.p99 < DARK_P99
+        return self.p99 < DARK_P99 or (self.seen_spread < FLAT_SPREAD and self.mean < BRIGHT_P1 / 2)
 
     @property
     def too_bright(self) -> bool:
@@ -50,8 +58,11 @@ class Exposure:
 
     def problem(self) -> str | None:
         if self.too_dark:
-            return (f"the image is too dark (its brightest pixels reach grey level {self.p99:.0f} of 255): "
-                    f"turn on a light or open the curtains")
+            if self.p99 < DARK_P99:
+                return (f"the image is too dark (its brightest pixels reach grey level {self.p99:.0f} of 255): "
+                        f"turn on a light or open the curtains")
+            return ("the image is too dark: the camera at full gain shows only its own noise. Turn on a light or "
+                    "open the curtains")
         if self.too_bright:
             return (f"the image is washed out (even its darkest pixels are at grey level {self.p1:.0f} of 255): "
                     f"shade the instrument from direct sun or a lamp pointing at the camera")
@@ -62,11 +73,21 @@ def to_gray(bgr: np.ndarray) -> np.ndarray:
     return bgr if bgr.ndim == 2 else cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
 
 
-def exposure(gray: np.ndarray) -> Exposure:
+def exposure(gray: np.ndarray, seen: bool = False) -> Exposure:
+    """Brightness statistics of a grey image; with `seen`, also its spread once the noise is averaged out."""
+    mean, p1, p99 = _levels(gray)
+    if not seen:
+        return Exposure(mean, p1, p99)
+    _, s1, s99 = _levels(cv2.resize(gray, SEEN_SIZE, interpolation=cv2.INTER_AREA))
+    return Exposure(mean, p1, p99, s99 - s1)
+
+
+def _levels(gray: np.ndarray) -> tuple[float, float, float]:
+    """Mean, and the darkest and brightest 1 % grey levels."""
     hist = cv2.calcHist([gray], [0], None, [256], [0, 256]).ravel()
     cdf = np.cumsum(hist) / max(hist.sum(), 1.0)
-    return Exposure(float(np.dot(hist, np.arange(256)) / max(hist.sum(), 1.0)),
-                    float(np.searchsorted(cdf, 0.01)), float(np.searchsorted(cdf, 0.99)))
+    return (float(np.dot(hist, np.arange(256)) / max(hist.sum(), 1.0)), float(np.searchsorted(cdf, 0.01)),
+            float(np.searchsorted(cdf, 0.99)))
 
 
 def stretch(gray: np.ndarray) -> np.ndarray:

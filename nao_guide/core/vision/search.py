@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from nao_guide.core.vision.features import Features, match, match_descriptors
+from nao_guide.core.vision.features import FeatureConfig, Features, match, match_descriptors
 from nao_guide.core.vision.pipelines import PipelineConfig
 from nao_guide.core.vision.reference import Reference
 
@@ -60,8 +60,9 @@ def best_candidate(pools: Iterable[list[Reference]], feats: Features, ideal: np.
     """The pool whose homography has the most inliers; the search stops at one with `confident_inliers`
     (`pools` may be lazy: pools after that are never made)."""
     best: Candidate | None = None
+    matches = FrameMatches(feats, config.features)
     for pool in pools:
-        cand = pooled_candidate(pool, feats, ideal, K, config)
+        cand = pooled_candidate(pool, feats, ideal, K, config, matches)
         if cand is not None and (best is None or cand.inliers > best.inliers):
             best = cand
         if best is not None and best.inliers >= config.confident_inliers:
@@ -79,14 +80,36 @@ def pools_of(order: Sequence[Reference], config: PipelineConfig) -> list[list[Re
     return pools[: config.max_candidates or None]
 
 
+class FrameMatches:
+    """One frame's matches with each reference, made once however many pools hold the reference (a key-frame
+    feature's ratio test looks at the frame's features only, so it is the same in every pool)."""
+
+    def __init__(self, feats: Features, config: FeatureConfig) -> None:
+        self.feats = feats
+        self.config = config
+        self._made: dict[int, tuple[Reference, tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+
+    def of(self, ref: Reference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Indices (into ref's features, into the frame's) of the accepted matches, and their distances."""
+        made = self._made.get(id(ref))
+        if made is None or made[0] is not ref:
+            made = (ref, match_descriptors(ref.features.descriptors, self.feats.descriptors, self.config))
+            self._made[id(ref)] = made
+        return made[1]
+
+
 def pooled_candidate(pool: list[Reference], feats: Features, ideal: np.ndarray, K: np.ndarray,
-                     config: PipelineConfig) -> Candidate | None:
+                     config: PipelineConfig, matches: FrameMatches | None = None) -> Candidate | None:
     """Matches of several key-frames at once, each placed on the plane, one RANSAC homography over all."""
     cfg = config
-    query = np.vstack([r.features.descriptors for r in pool])
+    matches = matches or FrameMatches(feats, cfg.features)
     xy_all = np.vstack([r.plane_xy for r in pool])
     owner = np.concatenate([np.full(len(r.features), k) for k, r in enumerate(pool)])
-    q, t, dist = match_descriptors(query, feats.descriptors, cfg.features)
+    offsets = np.cumsum([0] + [len(r.features) for r in pool])
+    parts = [matches.of(r) for r in pool]
+    q = np.concatenate([p[0] + offsets[k] for k, p in enumerate(parts)]).astype(np.intp)
+    t = np.concatenate([p[1] for p in parts]).astype(np.intp)
+    dist = np.concatenate([p[2] for p in parts])
     keep = np.all(np.isfinite(xy_all[q]), axis=1) if len(q) else np.zeros(0, bool)
     q, t, dist = q[keep], t[keep], dist[keep]
     # One match per frame feature (the closest) when several key-frames saw the same point.

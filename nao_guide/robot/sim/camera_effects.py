@@ -87,6 +87,11 @@ class CameraEffectsPipeline:
         e = self.effects
         return (e.motion_blur and e.exposure_ms > 0) or e.readout_ms > 0
 
+    def settle(self) -> None:
+        """The camera has been on in the present view for a while: its AE and AWB settle on the next frame (as
+        on the first one) instead of stepping toward it from the last view's."""
+        self._warmed = False
+
     def apply(self, rgb: np.ndarray, state: mujoco.MjData | None = None) -> np.ndarray:
         """The delivered BGR frame from a clean RGB rendering of `state` (whose velocities drive the blur)."""
         if self.effects.sensor_effects_on:

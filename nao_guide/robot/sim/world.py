@@ -382,6 +382,11 @@ class Simulation:
         return 2 * math.atan(0.5 / fx), 2 * math.atan(0.5 / fy) if res[1] else 0.0
 
     # --- lighting and camera -------------------------------------------------------------------------
+    def settle_camera(self) -> None:
+        """Benchmarks: the camera has streamed this scene long enough for its exposure loops to settle (a room's
+        light does not jump from one preset to the next while the robot watches)."""
+        self._effects.settle()
+
     def apply_lighting(self, setup: LightSetup) -> None:
         m = self.model
         m.vis.headlight.ambient[:] = setup.ambient
