@@ -83,8 +83,8 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     """The lab arm's wrist follows later than the strike's servo model (soft near its target, its torque
     saturating): notes came 12 ms late (median) on this trial's scale; read through the learning strikes,
     within a few milliseconds (7.1 ms since the head waits 8 mm low: what is left is the wrists warming through
-    the scale, the last notes 15-30 ms late, which no reading during a song takes in yet). Each arm's sag is
-    learnt on the way: an arm sent to a bar then hangs where its command means it to."""
+    the scale, the last notes 15-30 ms late). The song's own blows are read too, and time the next song's.
+    Each arm's sag is learnt on the way: an arm sent to a bar then hangs where its command means it to."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
     from nao_guide.robot.sim.scoring import score_report
 
@@ -94,10 +94,12 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
         assert parts.sim is not None
         before_the_torso(parts.sim)
         performer = parts.performer(servo_enabled=True)
+        assert performer.prepare()
+        learnt = dict(performer.wrists.late)
         score = score_report(performer.play(SCALE, TEMPO), parts.sim.hits.events)
         assert score.right == len(score.notes)
-        assert set(performer.contact_lateness) == {Side.LEFT, Side.RIGHT}
-        assert all(0.005 < late < 0.03 for late in performer.contact_lateness.values())
+        assert set(performer.wrists.late) == {Side.LEFT, Side.RIGHT} and performer.wrists.late != learnt
+        assert all(0.005 < late < 0.03 for late in performer.wrists.late.values())
         assert abs(float(np.median(score.onset_errors()))) < 0.008
         assert performer.T_torso_instrument is not None
         errors = performer.wrists.height_errors(performer.estimates, performer.T_torso_instrument, performer.instrument)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from contextlib import nullcontext
 
 import numpy as np
 
@@ -122,8 +121,6 @@ class Performer:
         self.ear_problem: str | None = None
         """Why the notes could not be checked by ear, though there is an ear (None: they can be)."""
         self.wrists = WristWatch(robot)
-        self.contact_lateness: dict[Side, float] = {}
-        """How much later (s) each arm's strikes meet the bar than the strike's servo model says (wrist.py)."""
         self.doubted: set[Side] = set()
         """Arms whose aim the ear doubts (a strike not heard right): servoed again before the next song."""
 
@@ -247,13 +244,13 @@ class Performer:
         estimates: dict[Side, ArmEstimate | None] = (
             {s: self.estimates.get(s) for s in SIDES} if self.servo_enabled else dict.fromkeys(SIDES))
         return corrected_targets(T, self.instrument, estimates, self.table, hover_height=self.config.hover_height,
-                                 lower_by=self.config.lower_by, lateness=self.contact_lateness,
+                                 lower_by=self.config.lower_by, lateness=self.wrists.late,
                                  height_errors=self.wrists.height_errors(estimates, T, self.instrument))
 
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
         # Each arm as it plays: the servo's estimate, or the model as it is (without servoing).
         arms = {s: (self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s) for s in SIDES}
-        late = self.contact_lateness
+        late = self.wrists.late
         contact = {(side, target.index): expected_contact(target, side, arms[side]) + late.get(side, 0.0)
                    for target in targets for side in target.sides}
         return PlayTiming(targets, contact, {s: a.head for s, a in arms.items()}, self._bar_surfaces(),
@@ -325,8 +322,7 @@ class Performer:
         tuning = PerformanceReport(piece.title, float(piece.tempo.bpm))
         self.tunings.append(tuning)
         strikes: list[Strike] = []
-        # (unservoed, many strikes miss their bar: their timing says nothing)
-        with self.wrists.reading(self.motion) if self.servo_enabled else nullcontext():
+        with self.wrists.reading(self.motion, self.servo_enabled):
             self._perform(piece, float(piece.tempo.bpm), tuning, strikes)
         heard = None
         try:
@@ -340,8 +336,7 @@ class Performer:
             self._tell(Status(self.robot.time(), f"I cannot check my notes by ear: {exc}"))
             return
         finally:  # what the wrists felt, and (if the ear could tell) which bars were struck
-            late = self.wrists.learn(self.T_torso_instrument, self.instrument, heard)
-            self.contact_lateness.update({s: self.contact_lateness.get(s, 0.0) + d for s, d in late.items()})
+            self.wrists.learn(self.T_torso_instrument, self.instrument, heard)
         self.ear_problem = None
         self._tell(Status(self.robot.time(), f"I know how my bars sound: {self.bar_sounds.describe()}"))
         self.doubted |= {n.planned.side for n in tuning.notes if not self.bar_sounds.learned[n.planned.bar]}
@@ -359,7 +354,9 @@ class Performer:
                     report.messages.extend(servo_words(self.lang, m) for m in self.servo_result.messages)
                 self.safe_pose()
                 return report
-            self._perform(song, tempo, report)
+            with self.wrists.reading(self.motion, self.servo_enabled):  # the motors warm through the day:
+                self._perform(song, tempo, report)  # each song's blows time the next song's
+            self.wrists.lateness()
         except PerformanceStopped:
             self._halt(report)
         return report

@@ -136,10 +136,17 @@ class WristWatch:
         """What the last learning strike of each arm at each bar felt of its bar's height..."""
         self._blows_at: np.ndarray | None = None
         """... with the instrument standing here."""
+        self.late: dict[Side, float] = {}
+        """How much later (s) each arm's strikes meet the bar than the strike's servo model says: the sum of
+        what `lateness` found each time (each time the strikes were predicted with what it found before)."""
 
     @contextmanager
-    def reading(self, motion: Motion) -> Iterator[None]:
-        """Read the strikes started meanwhile, `motion`'s waits polling every WATCH_POLL for it."""
+    def reading(self, motion: Motion, on: bool = True) -> Iterator[None]:
+        """Read the strikes started meanwhile, `motion`'s waits polling every WATCH_POLL for it (unless not
+        `on`: unservoed, many strikes miss their bar, and their timing says nothing)."""
+        if not on:
+            yield
+            return
         self._on = True
         motion.watch(self.tick, WATCH_POLL)
         try:
@@ -208,14 +215,15 @@ class WristWatch:
 
     def lateness(self) -> dict[Side, float]:
         """How much later (s) than predicted each arm's strikes met the bar: the median over its strikes
-        whose blow was seen (arms with too few are left out). The strikes are forgotten: the next ones are
-        predicted with this taken in (call `learn` to take in their heights too)."""
+        whose blow was seen (arms with too few are left out), added to `late`. The strikes are forgotten: the
+        next ones are predicted with this taken in (call `learn` to take in their heights too)."""
         out = {}
         for side, strikes in self._strikes.items():
             shifts = [t - s.contact for s in strikes if (t := s.stopped()) is not None]
             shifts = [d for d in shifts if abs(d) <= MAX_SHIFT]
             if len(shifts) >= MIN_STRIKES:
                 out[side] = float(np.median(shifts))
+                self.late[side] = self.late.get(side, 0.0) + out[side]
         self._strikes.clear()
         return out
 
