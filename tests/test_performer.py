@@ -262,6 +262,17 @@ def test_after_a_pause_a_strike_whose_arm_no_longer_reaches_its_bar_is_named_not
     assert out_of_reach(plan[:5], timing) == []  # type: ignore[arg-type]
 
 
+def test_the_rest_of_a_song_is_planned_alone_at_its_times_in_the_song() -> None:
+    """After a pause the arms start the rest from where they are: the notes already played must not bind
+    them (a whole-song plan can be too fast in its first bars for an arm that now covers more bars)."""
+    from nao_guide.core.player import plan_song
+
+    song = parse_song("X:1\nT:t\nL:1/4\nK:C\nC D E F | G A B c | G E G E |]\n")
+    whole = plan_song(song)
+    rest = plan_song(song, from_event=whole[6].event)
+    assert [(p.time, p.event, p.note) for p in rest] == [(p.time, p.event, p.note) for p in whole[6:]]
+
+
 def test_after_a_pause_a_bar_its_arm_no_longer_reaches_goes_to_the_other_arm() -> None:
     """Found in the lab with grips turned by up to 10 degrees: after a re-servo the left arm no longer reached
     G5 and the song stopped with 22 notes to go. The rest is planned again for the arms as they are; the notes
@@ -278,15 +289,23 @@ def test_after_a_pause_a_bar_its_arm_no_longer_reaches_goes_to_the_other_arm() -
     reached = {(p.side, p.bar) for p in plan if p.note != "G5"} | {(Side.RIGHT, g5[0].bar)}
     timing = SimpleNamespace(covers=lambda side, bar: (side, bar) in reached)
     fresh = [replace(p, side=Side.RIGHT) if p.note == "G5" else p for p in plan]
-    rest, lost = rest_for(plan, 6, timing, lambda _t, _m: fresh, [])  # type: ignore[arg-type]
-    assert lost == [] and rest[:6] == plan[:6] and rest[6:] == fresh[6:]
+    asked = []
+
+    def rest_of(songs_plan: list[object]):  # type: ignore[no-untyped-def]
+        def replan(_t: object, _m: object, from_event: int) -> list[object]:
+            asked.append(from_event)
+            return [p for p in songs_plan if p.event >= from_event]  # type: ignore[attr-defined]
+        return replan
+
+    rest, lost = rest_for(plan, 6, timing, rest_of(fresh), [])  # type: ignore[arg-type]
+    assert lost == [] and rest[:6] == plan[:6] and rest[6:] == fresh[6:] and asked == [plan[6].event]
     assert [p.side for p in rest[6:] if p.note == "G5"] == [Side.RIGHT] * 2
 
     other = [replace(p, time=p.time + 0.1) for p in fresh]  # not the same notes at the same times
-    rest, lost = rest_for(plan, 6, timing, lambda _t, _m: other, [])  # type: ignore[arg-type]
+    rest, lost = rest_for(plan, 6, timing, rest_of(other), [])  # type: ignore[arg-type]
     assert rest == plan and [p.note for p in lost] == ["G5", "G5"]
 
-    def unplayable(_t: object, _m: object) -> list[object]:
+    def unplayable(_t: object, _m: object, _e: int) -> list[object]:
         raise Unplayable(song, 4, "no arm reaches G5", "place the instrument nearer")
 
     rest, lost = rest_for(plan, 6, timing, unplayable, [])  # type: ignore[arg-type]

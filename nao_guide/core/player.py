@@ -202,8 +202,11 @@ def _check_reach(song: Song, instrument: Instrument, notes: list[_Note], arms: A
 
 
 def plan_song(song: Song, instrument: Instrument | None = None, *, tempo: float | None = None,
-              arm_of_bar: ArmMap | None = None, timing: ArmTiming | None = None) -> list[PlannedStrike]:
-    """The strikes that play `song`, in time order (a chord's two strikes at the same time, left first).
+              arm_of_bar: ArmMap | None = None, timing: ArmTiming | None = None,
+              from_event: int = 0) -> list[PlannedStrike]:
+    """The strikes that play `song`, in time order (a chord's two strikes at the same time, left first);
+    with `from_event`, only those of the events from that one on (the rest of a song after a pause: the
+    arms start it from wherever they are), at their times in the whole song.
 
     `tempo`: beats (of the song's beat note) a minute, default the song's. `arm_of_bar`: which arms reach
     which bar, the preferred first; `timing`: how fast the arms are (the shortest time between two strikes
@@ -215,7 +218,7 @@ def plan_song(song: Song, instrument: Instrument | None = None, *, tempo: float 
     if tempo is not None and not (math.isfinite(tempo) and MIN_BPM <= tempo <= MAX_BPM):
         raise ValueError(f"tempo {tempo!r} is outside {MIN_BPM:g}..{MAX_BPM:g} beats a minute")
     arms, timing = with_defaults(instrument, arm_of_bar, timing)
-    notes = _notes(song, tempo)
+    notes = [n for n in _notes(song, tempo) if n.event >= from_event]
     _check_reach(song, instrument, notes, arms)
     assignment, failed, why = _assign(song, instrument, notes, arms, timing)
     if assignment is None:

@@ -369,8 +369,8 @@ class Performer:
         targets = self.targets()
         timing = self._timing(targets)
 
-        def replan(targets: Sequence[BarTarget], timing: PlayTiming) -> list[PlannedStrike]:
-            return plan_song(song, self.instrument, tempo=tempo,
+        def replan(targets: Sequence[BarTarget], timing: PlayTiming, from_event: int = 0) -> list[PlannedStrike]:
+            return plan_song(song, self.instrument, tempo=tempo, from_event=from_event,
                              arm_of_bar=arm_of_bar(targets, self.config.servo.beyond_middle), timing=timing)
 
         try:

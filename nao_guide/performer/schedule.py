@@ -105,28 +105,32 @@ def out_of_reach(plan: Sequence[PlannedStrike], timing: PlayTiming) -> list[Plan
     return [p for p in plan if not timing.covers(p.side, p.bar)]
 
 
-Replan = Callable[[Sequence[BarTarget], PlayTiming], list[PlannedStrike]]
-"""The song planned again for other targets and timing (raises Unplayable / TooFast as plan_song does)."""
+Replan = Callable[[Sequence[BarTarget], PlayTiming, int], list[PlannedStrike]]
+"""The song from an event on (plan_song's `from_event`) planned again for other targets and timing (raises
+Unplayable / TooFast as plan_song does)."""
 
 
 def rest_for(plan: Sequence[PlannedStrike], index: int, timing: PlayTiming, replan: Replan,
              targets: Sequence[BarTarget]) -> tuple[list[PlannedStrike], list[PlannedStrike]]:
     """After a pause: the plan to go on with from `index`, and the strikes of it no arm can play. When an
-    arm no longer reaches a bar the plan gave it, the song is planned again for the arms as they are now,
-    and its strikes from `index` on are taken if they are the same notes at the same times (the other arm
-    may take a bar); otherwise the plan stays, with what it cannot play."""
+    arm no longer reaches a bar the plan gave it, the rest of the song is planned again for the arms as they
+    are now (the notes already played do not bind them: the arms start the rest from where they are), and
+    taken if it is the same notes at the same times (the other arm may take a bar); otherwise the plan stays,
+    with what it cannot play."""
     lost = out_of_reach(plan[index:], timing)
     if not lost:
         return list(plan), []
     try:
-        fresh = replan(targets, timing)
+        fresh = replan(targets, timing, plan[index].event)
     except (Unplayable, TooFast):
         return list(plan), lost
-    same = len(fresh) == len(plan) and all((a.time, a.event, a.note) == (b.time, b.event, b.note)
-                                           for a, b in zip(plan[index:], fresh[index:], strict=True))
+    played = [p.side for p in plan[:index] if p.event == plan[index].event]  # a chord's first strike, played
+    fresh = [p for p in fresh if not (p.event == plan[index].event and p.side in played)]
+    same = len(fresh) == len(plan) - index and all((a.time, a.event, a.note) == (b.time, b.event, b.note)
+                                                   for a, b in zip(plan[index:], fresh, strict=True))
     if not same:
         return list(plan), lost
-    rest = [*plan[:index], *fresh[index:]]
+    rest = [*plan[:index], *fresh]
     return rest, out_of_reach(rest[index:], timing)
 
 
