@@ -262,6 +262,18 @@ def test_after_a_pause_a_strike_whose_arm_no_longer_reaches_its_bar_is_named_not
     assert out_of_reach(plan[:5], timing) == []  # type: ignore[arg-type]
 
 
+def test_actions_are_sent_in_the_order_the_robot_needs_them() -> None:
+    """A strike is sent its command latency early, a listen at its time: a listen for one note must not hold
+    back the strike of the next (found in the lab: notes a quarter-second apart came 8-13 ms late)."""
+    from nao_guide.performer.schedule import Action, in_sending_order
+
+    listen = Action(10.17, "listen", (Side.LEFT,), (0,))
+    strike = Action(10.18, "strike", (Side.LEFT,), (1,))
+    move = Action(10.30, "move", (Side.LEFT,), ())
+    assert in_sending_order([listen, strike, move], 0.025) == [strike, listen, move]
+    assert in_sending_order([listen, strike, move], 0.0) == [listen, strike, move]
+
+
 def test_the_rest_of_a_song_is_planned_alone_at_its_times_in_the_song() -> None:
     """After a pause the arms start the rest from where they are: the notes already played must not bind
     them (a whole-song plan can be too fast in its first bars for an arm that now covers more bars)."""

@@ -54,6 +54,7 @@ from nao_guide.performer.schedule import (
     Replan,
     arm_of_bar,
     expected_contact,
+    in_sending_order,
     rest_for,
     schedule,
     shift,
@@ -428,13 +429,14 @@ class Performer:
         goals = {side: targets[bar].q(side) for side, bar in first_bars(part).items()}
         self.motion.settle(self._travel(goals, timing.heads, cfg.move_speed, minimum=PLACE_MOVE_MINIMUM))
         t0 = self.robot.time() + cfg.start_gap + lead_in([shift(p, -part[0].time) for p in part], timing)
-        actions = schedule(plan, start, targets, timing, t0, cfg.listening.listen_after)
+        lag = self.robot.command_latency
+        actions = in_sending_order(schedule(plan, start, targets, timing, t0, cfg.listening.listen_after), lag)
         for note in report.notes[start:]:
             note.onset = t0 + note.planned.time - part[0].time
         self.move_watch = MoveWatch(self._pose(), cfg.moved, self.glances)
         self.lookout.reset()
         for action in actions:
-            latency = self.robot.command_latency if action.kind != "listen" else 0.0
+            latency = lag if action.kind != "listen" else 0.0
             self._glance(action.time - latency)
             if action.kind == "strike":  # waiting at its bar: how far the arm hangs below its command
                 self.motion.learn_sag(action.sides)

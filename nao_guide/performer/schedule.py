@@ -220,6 +220,13 @@ def schedule(plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTar
     return merge_chords(actions, targets, plan)
 
 
+def in_sending_order(actions: Sequence[Action], latency: float) -> list[Action]:
+    """`actions` in the order they are sent: a move or a strike `latency` before its time (a robot starts
+    moving that long after the call), a listen at its time. Sent in time order instead, a listen for one
+    note held back the strike of the next by up to 13 ms when the notes came a quarter-second apart."""
+    return sorted(actions, key=lambda a: (a.time - (0.0 if a.kind == "listen" else latency), ACTION_ORDER[a.kind]))
+
+
 def arm_of_bar(targets: Sequence[BarTarget], beyond_middle: int) -> dict[int, tuple[Side, ...]]:
     """Each bar's arm: the one of its half (reaching `beyond_middle` bars past the middle); where that arm
     cannot reach it (a beater held short, the instrument at the far edge of the region), the other arm if it
@@ -230,4 +237,4 @@ def arm_of_bar(targets: Sequence[BarTarget], beyond_middle: int) -> dict[int, tu
 
 
 __all__ = ["ACTION_ORDER", "Action", "ActionKind", "Pause", "PlayTiming", "Replan", "arm_of_bar", "expected_contact",
-           "merge_chords", "out_of_reach", "position", "rest_for", "schedule", "shift"]
+           "in_sending_order", "merge_chords", "out_of_reach", "position", "rest_for", "schedule", "shift"]
