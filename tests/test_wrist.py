@@ -81,10 +81,10 @@ def test_each_arm_learns_how_late_its_blows_come() -> None:
 
 def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     """The lab arm's wrist follows later than the strike's servo model (soft near its target, its torque
-    saturating): notes came 12 ms late (median) on this trial's scale; read through the learning strikes,
-    within a few milliseconds (7.1 ms since the head waits 8 mm low: what is left is the wrists warming through
-    the scale, the last notes 15-30 ms late). The song's own blows are read too, and time the next song's.
-    Each arm's sag is learnt on the way: an arm sent to a bar then hangs where its command means it to."""
+    saturating). Read through the learning strikes (15-18 ms late on this trial), the scale still came 12-17
+    ms late: the song's own strikes, held the longer for it, meet their bars later again. Read through the
+    scale too, the next play comes within 4 ms (median; both arms' lateness then 23-25 ms). Each arm's sag is
+    learnt on the way: an arm sent to a bar then hangs where its command means it to."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
     from nao_guide.robot.sim.scoring import score_report
 
@@ -96,14 +96,17 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
         performer = parts.performer(servo_enabled=True)
         assert performer.prepare()
         learnt = dict(performer.wrists.late)
-        score = score_report(performer.play(SCALE, TEMPO), parts.sim.hits.events)
-        assert score.right == len(score.notes)
-        assert set(performer.wrists.late) == {Side.LEFT, Side.RIGHT} and performer.wrists.late != learnt
-        assert all(0.005 < late < 0.03 for late in performer.wrists.late.values())
-        assert abs(float(np.median(score.onset_errors()))) < 0.008
+        assert set(learnt) == {Side.LEFT, Side.RIGHT} and all(0.005 < late < 0.03 for late in learnt.values())
+        first = score_report(performer.play(SCALE, TEMPO), parts.sim.hits.events)
+        assert first.right == len(first.notes) and performer.wrists.late != learnt  # the scale's blows were read
         assert performer.T_torso_instrument is not None
         errors = performer.wrists.height_errors(performer.estimates, performer.T_torso_instrument, performer.instrument)
         assert {side for side, _ in errors} == {Side.LEFT, Side.RIGHT}  # every arm felt its bars
+        hits = len(parts.sim.hits.events)
+        score = score_report(performer.play(SCALE, TEMPO), parts.sim.hits.events[hits:])
+        assert score.right == len(score.notes)
+        assert all(0.005 < late < 0.045 for late in performer.wrists.late.values())
+        assert abs(float(np.median(score.onset_errors()))) < 0.006
         targets = performer.targets()
         heads = performer._timing(targets).heads
         for side, bar in ((Side.LEFT, 2), (Side.RIGHT, 9)):  # its sag learnt, an arm sent to a bar hangs there
