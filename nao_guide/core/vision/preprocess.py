@@ -17,14 +17,16 @@ import numpy as np
 
 DARK_P99 = 18
 """An image whose brightest 1 % of pixels are below this grey level (0..255) holds nothing to match."""
+BRIGHT_P1 = 245
+"""... and one whose darkest 1 % are above this is washed out."""
 SEEN_SIZE = (80, 60)
 """The image averaged down to this many pixels: what is there once the sensor's noise is averaged out."""
 FLAT_SPREAD = 20
-"""... and a dim one whose averaged-down grey levels span less than this (between the darkest and brightest
-1 %) is sensor noise over black: at full gain in a dark room a NAO's camera delivers grain that reaches
-grey level 50, with nothing under it."""
-BRIGHT_P1 = 245
-"""... and one whose darkest 1 % are above this is washed out."""
+"""A dim frame (below DIM_MEAN) whose averaged-down grey levels span less than this (darkest to brightest
+1 %) is too dark too: sensor noise over black (at full gain in a dark room a NAO's camera delivers grain
+that reaches grey level 50, with nothing under it)."""
+DIM_MEAN = 120
+"""Mean grey level below which a flat frame is dark (a bright flat one is a covered lens or a wall)."""
 MAX_GAIN = 10.0
 """Largest brightness gain of the global stretch (more only amplifies sensor noise)."""
 CLAHE_CLIP = 2.5
@@ -50,7 +52,7 @@ class Exposure:
 
     @property
     def too_dark(self) -> bool:
-        return self.p99 < DARK_P99 or (self.seen_spread < FLAT_SPREAD and self.mean < BRIGHT_P1 / 2)
+        return self.p99 < DARK_P99 or (self.seen_spread < FLAT_SPREAD and self.mean < DIM_MEAN)
 
     @property
     def too_bright(self) -> bool:
