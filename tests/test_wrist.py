@@ -82,7 +82,7 @@ def test_each_arm_learns_how_late_its_blows_come() -> None:
 def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     """The lab arm's wrist follows later than the strike's servo model (soft near its target, its torque
     saturating). Read through the learning strikes (15-18 ms late on this trial), the scale still came 12-17
-    ms late: the song's own strikes, held the longer for it, meet their bars later again. Read through the
+    ms late: the strikes after them meet their bars later again (not yet understood why). Read through the
     scale too, the next play comes within 4 ms (median; both arms' lateness then 23-25 ms). Each arm's sag is
     learnt on the way: an arm sent to a bar then hangs where its command means it to."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
