@@ -355,8 +355,8 @@ class Performer:
                     report.messages.extend(servo_words(self.lang, m) for m in self.servo_result.messages)
                 self.safe_pose()
                 return report
-            with self.wrists.reading(self.motion, self.servo_enabled):  # the motors warm through the day:
-                self._perform(song, tempo, report)  # each song's blows time the next song's
+            with self.wrists.reading(self.motion, self.servo_enabled):  # each song's blows time the next's
+                self._perform(song, tempo, report)  # (the learning strikes' lateness falls short for songs)
             self.wrists.lateness()
         except PerformanceStopped:
             self._halt(report)
