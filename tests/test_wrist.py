@@ -21,6 +21,9 @@ class Wrist:
     """A wrist that rests, flicks up at FLICK from `begin` and is stopped by the bar at `blow` (it springs
     back a little, then rests on it)."""
 
+    command_latency = 0.0
+    """As a robot reports it (the strikes are sent this early)."""
+
     def __init__(self) -> None:
         self.now = 0.0
         self.begin = self.blow = -1.0
@@ -77,13 +80,19 @@ def test_each_arm_learns_how_late_its_blows_come() -> None:
     assert set(late) == {Side.LEFT}
     assert late[Side.LEFT] == pytest.approx(0.013, abs=WATCH_POLL / 2 + 1e-3)
     assert watch.lateness() == {}  # forgotten: the next strikes are timed with it taken in
+    # Read while the robot believed its commands took 25 ms, blows 13 ms late; now it measures 20 ms: sent
+    # 5 ms later than then, they would come 18 ms late (lab trial 0: 27.5 ms while learning, then 20.7).
+    watch.latency_at[Side.LEFT] = 0.025
+    assert watch.late_now({Side.LEFT: 0.020, Side.RIGHT: 0.020})[Side.LEFT] == pytest.approx(
+        watch.late[Side.LEFT] + 0.005)
 
 
 def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     """The lab arm's wrist follows later than the strike's servo model (soft near its target, its torque
-    saturating). Read through the learning strikes (15-18 ms late on this trial), the scale still came 12-17
-    ms late: the strikes after them meet their bars later again (not yet understood why). Read through the
-    scale too, the next play comes within 4 ms (median; both arms' lateness then 23-25 ms). Each arm's sag is
+    saturating). Read through the learning strikes (15-18 ms late on this trial), the scale still came 6-16
+    ms late (median by arm): a third of it the robot's measure of its command latency, 27.5 ms while it
+    learnt and 20.7 ms after (`late_now`), the rest not yet understood. Read through the scale too, the next
+    play comes within 5 ms (median). Each arm's sag is
     learnt on the way: an arm sent to a bar then hangs where its command means it to."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
     from nao_guide.robot.sim.scoring import score_report

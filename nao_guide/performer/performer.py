@@ -245,17 +245,21 @@ class Performer:
         estimates: dict[Side, ArmEstimate | None] = (
             {s: self.estimates.get(s) for s in SIDES} if self.servo_enabled else dict.fromkeys(SIDES))
         return corrected_targets(T, self.instrument, estimates, self.table, hover_height=self.config.hover_height,
-                                 lower_by=self.config.lower_by, lateness=self.wrists.late,
+                                 lower_by=self.config.lower_by, lateness=self._late(),
                                  height_errors=self.wrists.height_errors(estimates, T, self.instrument))
 
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
         # Each arm as it plays: the servo's estimate, or the model as it is (without servoing).
         arms = {s: (self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s) for s in SIDES}
-        late = self.wrists.late
+        late = self._late()
         contact = {(side, target.index): expected_contact(target, side, arms[side]) + late.get(side, 0.0)
                    for target in targets for side in target.sides}
         return PlayTiming(targets, contact, {s: a.head for s, a in arms.items()}, self._bar_surfaces(),
                           self.config.moves)
+
+    def _late(self) -> dict[Side, float]:
+        """How much later than their servo model each arm's strikes meet the bar, sent as they are now."""
+        return self.wrists.late_now(dict.fromkeys(SIDES, self.robot.command_latency))
 
     def _bar_surfaces(self) -> list[BarSurface]:
         return bar_surfaces(self._pose(), self.instrument)

@@ -70,6 +70,8 @@ class _Strike:
     bar: int
     hover: np.ndarray
     """The arm's posture before and after the flick."""
+    latency: float = 0.0
+    """The command latency it was sent early by (the robot's measure then)."""
     reads: list[tuple[float, float]] = field(default_factory=list)
 
     def posture(self, at: float | None = None) -> np.ndarray | None:
@@ -137,8 +139,11 @@ class WristWatch:
         self._blows_at: np.ndarray | None = None
         """... with the instrument standing here."""
         self.late: dict[Side, float] = {}
-        """How much later (s) each arm's strikes meet the bar than the strike's servo model says: the sum of
-        what `lateness` found each time (each time the strikes were predicted with what it found before)."""
+        """How much later (s) each arm's strikes meet the bar than the strike's servo model says, when sent
+        `latency_at` early: the sum of what `lateness` found each time (the strikes predicted with the sum
+        before). Use `late_now`: the robot's measure of its command latency changes as it goes on measuring,
+        and what it got wrong when the strikes were read is in `late`."""
+        self.latency_at: dict[Side, float] = {}
 
     @contextmanager
     def reading(self, motion: Motion, on: bool = True) -> Iterator[None]:
@@ -168,7 +173,8 @@ class WristWatch:
             hover = action.angles[-1, [action.names.index(n) for n in arm_joint_names(side)]]
             self._strikes.setdefault(side, []).append(_Strike(
                 action.time, action.time + float(action.times[-1]), report.notes[i].onset,
-                1.0 if deepest > wrist[-1] else -1.0, report.notes[i].planned.bar, hover.copy()))
+                1.0 if deepest > wrist[-1] else -1.0, report.notes[i].planned.bar, hover.copy(),
+                self.robot.command_latency))
 
     def tick(self, now: float) -> None:
         """Read the wrists of the strikes running now."""
@@ -219,13 +225,21 @@ class WristWatch:
         next ones are predicted with this taken in (call `learn` to take in their heights too)."""
         out = {}
         for side, strikes in self._strikes.items():
-            shifts = [t - s.contact for s in strikes if (t := s.stopped()) is not None]
-            shifts = [d for d in shifts if abs(d) <= MAX_SHIFT]
-            if len(shifts) >= MIN_STRIKES:
-                out[side] = float(np.median(shifts))
-                self.late[side] = self.late.get(side, 0.0) + out[side]
+            seen = [(t - s.contact, s.latency) for s in strikes if (t := s.stopped()) is not None]
+            seen = [(d, lag) for d, lag in seen if abs(d) <= MAX_SHIFT]
+            if len(seen) >= MIN_STRIKES:
+                out[side] = float(np.median([d for d, _ in seen]))
+                latency = float(np.median([lag for _, lag in seen]))
+                self.late[side] = self.late_now({side: latency}).get(side, 0.0) + out[side]
+                self.latency_at[side] = latency
         self._strikes.clear()
         return out
+
+    def late_now(self, latency: Mapping[Side, float]) -> dict[Side, float]:
+        """`late` for strikes sent `latency[side]` early (the robot's command latency as it measures it now):
+        a strike read when that measure was higher met its bar later than the robot then believed."""
+        return {side: late + self.latency_at.get(side, latency[side]) - latency[side]
+                for side, late in self.late.items() if side in latency}
 
 
 __all__ = [
