@@ -83,7 +83,7 @@ def test_each_arm_learns_how_late_its_blows_come() -> None:
     # Read while the robot believed its commands took 25 ms, blows 13 ms late; now it measures 20 ms: sent
     # 5 ms later than then, they would come 18 ms late (lab trial 0: 27.5 ms while learning, then 20.7).
     watch.latency_at[Side.LEFT] = 0.025
-    assert watch.late_now({Side.LEFT: 0.020, Side.RIGHT: 0.020})[Side.LEFT] == pytest.approx(
+    assert watch.late_now(0.020)[Side.LEFT] == pytest.approx(
         watch.late[Side.LEFT] + 0.005)
 
 

@@ -57,6 +57,7 @@ from nao_guide.performer.schedule import (
     in_sending_order,
     rest_for,
     schedule,
+    sent_at,
     shift,
 )
 from nao_guide.performer.servoing import drive, tell_result
@@ -245,21 +246,18 @@ class Performer:
         estimates: dict[Side, ArmEstimate | None] = (
             {s: self.estimates.get(s) for s in SIDES} if self.servo_enabled else dict.fromkeys(SIDES))
         return corrected_targets(T, self.instrument, estimates, self.table, hover_height=self.config.hover_height,
-                                 lower_by=self.config.lower_by, lateness=self._late(),
+                                 lower_by=self.config.lower_by,
+                                 lateness=self.wrists.late_now(self.robot.command_latency),
                                  height_errors=self.wrists.height_errors(estimates, T, self.instrument))
 
     def _timing(self, targets: Sequence[BarTarget]) -> PlayTiming:
         # Each arm as it plays: the servo's estimate, or the model as it is (without servoing).
         arms = {s: (self.estimates.get(s) if self.servo_enabled else None) or ArmEstimate(s) for s in SIDES}
-        late = self._late()
+        late = self.wrists.late_now(self.robot.command_latency)
         contact = {(side, target.index): expected_contact(target, side, arms[side]) + late.get(side, 0.0)
                    for target in targets for side in target.sides}
         return PlayTiming(targets, contact, {s: a.head for s, a in arms.items()}, self._bar_surfaces(),
                           self.config.moves)
-
-    def _late(self) -> dict[Side, float]:
-        """How much later than their servo model each arm's strikes meet the bar, sent as they are now."""
-        return self.wrists.late_now(dict.fromkeys(SIDES, self.robot.command_latency))
 
     def _bar_surfaces(self) -> list[BarSurface]:
         return bar_surfaces(self._pose(), self.instrument)
@@ -440,18 +438,18 @@ class Performer:
         self.move_watch = MoveWatch(self._pose(), cfg.moved, self.glances)
         self.lookout.reset()
         for action in actions:
-            latency = lag if action.kind != "listen" else 0.0
-            self._glance(action.time - latency)
+            send = sent_at(action, lag)
+            self._glance(send)
             if action.kind == "strike":  # waiting at its bar: how far the arm hangs below its command
                 self.motion.learn_sag(action.sides)
-            self.motion.wait_until(action.time - latency)  # a real robot starts moving this long after the call
+            self.motion.wait_until(send)  # a real robot starts moving the latency after the call
             if action.kind == "listen":
                 listening.listen(action, plan, report)
                 continue
             assert action.times is not None and action.angles is not None
             self.motion.start(action.names, action.times, action.angles)
             if action.kind == "strike":
-                self.wrists.started(action, report)
+                self.wrists.started(action, report, lag)
                 for i in action.notes:
                     report.notes[i].started = self.robot.time()
                     p = plan[i]

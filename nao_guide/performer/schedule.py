@@ -220,11 +220,16 @@ def schedule(plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTar
     return merge_chords(actions, targets, plan)
 
 
+def sent_at(action: Action, latency: float) -> float:
+    """When `action` is sent: a move or a strike `latency` before its time (a robot starts moving that long
+    after the call), a listen at its time."""
+    return action.time - (0.0 if action.kind == "listen" else latency)
+
+
 def in_sending_order(actions: Sequence[Action], latency: float) -> list[Action]:
-    """`actions` in the order they are sent: a move or a strike `latency` before its time (a robot starts
-    moving that long after the call), a listen at its time. Sent in time order instead, a listen for one
-    note held back the strike of the next by up to 13 ms when the notes came a quarter-second apart."""
-    return sorted(actions, key=lambda a: (a.time - (0.0 if a.kind == "listen" else latency), ACTION_ORDER[a.kind]))
+    """`actions` in the order they are sent (`sent_at`). Sent in time order instead, a listen for one note
+    held back the strike of the next by up to 13 ms when the notes came a quarter-second apart."""
+    return sorted(actions, key=lambda a: (sent_at(a, latency), ACTION_ORDER[a.kind]))
 
 
 def arm_of_bar(targets: Sequence[BarTarget], beyond_middle: int) -> dict[int, tuple[Side, ...]]:
@@ -237,4 +242,5 @@ def arm_of_bar(targets: Sequence[BarTarget], beyond_middle: int) -> dict[int, tu
 
 
 __all__ = ["ACTION_ORDER", "Action", "ActionKind", "Pause", "PlayTiming", "Replan", "arm_of_bar", "expected_contact",
-           "in_sending_order", "merge_chords", "out_of_reach", "position", "rest_for", "schedule", "shift"]
+           "in_sending_order", "merge_chords", "out_of_reach", "position", "rest_for", "schedule", "sent_at",
+           "shift"]

@@ -160,11 +160,12 @@ class WristWatch:
             self._on = False
             motion.watch(None)
 
-    def started(self, action: Action, report: PerformanceReport) -> None:
-        """The strike `action` (one arm's, or a chord's) began at its time; each note's blow is due at its
-        onset. Nothing while not `reading`."""
+    def started(self, action: Action, report: PerformanceReport, latency: float | None = None) -> None:
+        """The strike `action` (one arm's, or a chord's) began at its time, sent `latency` early (default: the
+        robot's measure now); each note's blow is due at its onset. Nothing while not `reading`."""
         if not self._on:
             return
+        latency = self.robot.command_latency if latency is None else latency
         assert action.times is not None and action.angles is not None
         for i in action.notes:
             side = report.notes[i].planned.side
@@ -173,8 +174,7 @@ class WristWatch:
             hover = action.angles[-1, [action.names.index(n) for n in arm_joint_names(side)]]
             self._strikes.setdefault(side, []).append(_Strike(
                 action.time, action.time + float(action.times[-1]), report.notes[i].onset,
-                1.0 if deepest > wrist[-1] else -1.0, report.notes[i].planned.bar, hover.copy(),
-                self.robot.command_latency))
+                1.0 if deepest > wrist[-1] else -1.0, report.notes[i].planned.bar, hover.copy(), latency))
 
     def tick(self, now: float) -> None:
         """Read the wrists of the strikes running now."""
@@ -221,7 +221,7 @@ class WristWatch:
 
     def lateness(self) -> dict[Side, float]:
         """How much later (s) than predicted each arm's strikes met the bar: the median over its strikes
-        whose blow was seen (arms with too few are left out), added to `late`. The strikes are forgotten: the
+        whose blow was seen (arms with too few are left out), taken into `late`. The strikes are forgotten: the
         next ones are predicted with this taken in (call `learn` to take in their heights too)."""
         out = {}
         for side, strikes in self._strikes.items():
@@ -230,16 +230,15 @@ class WristWatch:
             if len(seen) >= MIN_STRIKES:
                 out[side] = float(np.median([d for d, _ in seen]))
                 latency = float(np.median([lag for _, lag in seen]))
-                self.late[side] = self.late_now({side: latency}).get(side, 0.0) + out[side]
+                self.late[side] = self.late_now(latency).get(side, 0.0) + out[side]
                 self.latency_at[side] = latency
         self._strikes.clear()
         return out
 
-    def late_now(self, latency: Mapping[Side, float]) -> dict[Side, float]:
-        """`late` for strikes sent `latency[side]` early (the robot's command latency as it measures it now):
-        a strike read when that measure was higher met its bar later than the robot then believed."""
-        return {side: late + self.latency_at.get(side, latency[side]) - latency[side]
-                for side, late in self.late.items() if side in latency}
+    def late_now(self, latency: float) -> dict[Side, float]:
+        """`late` for strikes sent `latency` early (the robot's command latency as it measures it now): a
+        strike read when that measure was higher met its bar later than the robot then believed."""
+        return {side: late + self.latency_at.get(side, latency) - latency for side, late in self.late.items()}
 
 
 __all__ = [
