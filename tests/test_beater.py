@@ -23,6 +23,7 @@ from nao_guide.core.vision.beater import (
     fit_sphere,
     sphere_features,
 )
+from nao_guide.core.vision.beater_image import edges, window
 from nao_guide.core.vision.calibration import nominal_calibration
 from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.robot import SimRobot
@@ -172,3 +173,13 @@ def test_the_thesis_hough_method_runs_on_the_same_frames(scene) -> None:  # type
     for side in found:
         assert seen[side].features is not None
         assert np.hypot(*(seen[side].features[:2] - _truth(sim, side, cal)[:2])) < 10.0
+
+
+
+def test_a_circle_whose_rays_all_leave_the_image_has_no_edges() -> None:
+    """The detector may refine a candidate at the image's border whose rays all end outside it."""
+    img = np.full((480, 640, 3), 200, np.uint8)
+    win = window(img, np.array([4.0, 4.0]), 40, OURS)
+    assert win is not None
+    points, angles, in_image, _ = edges(win, (-50.0, -50.0), 10.0, (640, 480), OURS)
+    assert points.shape == (0, 2) and len(angles) == 0 and len(in_image) == 0

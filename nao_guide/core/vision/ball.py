@@ -89,47 +89,34 @@ class BallFit:
     rms_px: float
 
 
-def cone(c: np.ndarray, cos_alpha: float, radius: float) -> tuple[np.ndarray, float] | None:
-    """The ball's centre and sin(alpha) for a silhouette cone (unit axis `c`, half-angle alpha)."""
-    if not 0.0 < cos_alpha < 1.0:
-        return None
-    sin_alpha = math.sqrt(1.0 - cos_alpha * cos_alpha)
-    return c * (radius / sin_alpha), sin_alpha
-
-
 def ransac_sphere(rays: np.ndarray, radius: float, f: float, rho_bounds: tuple[float, float],
                    config: BeaterDetectorConfig) -> BallFit | None:
     """The ball whose silhouette most edge rays agree with (RANSAC over cones through three rays, apparent
     radius within `rho_bounds` px), refitted on those rays. Rays off the silhouette (the stick, a shadow,
-    a dark band behind the ball) are left out rather than pulling the fit."""
+    a dark band behind the ball) are left out rather than pulling the fit. All hypotheses at once."""
     n = len(rays)
     if n < MIN_FIT_RAYS:
         return None
     rng = np.random.default_rng(config.ransac_seed)
-    best: np.ndarray | None = None
-    best_count = 0
-    for _ in range(config.ransac_iterations):
-        a, b, c = rays[rng.choice(n, 3, replace=False)]
-        normal = np.cross(b - a, c - a)
-        norm = float(np.linalg.norm(normal))
-        if norm < DEGENERATE:
-            continue
-        normal /= norm
-        if normal @ a < 0:
-            normal = -normal
-        cone_ = cone(normal, float(normal @ a), radius)
-        if cone_ is None:
-            continue
-        _, sin_alpha = cone_
-        rho = f * sin_alpha / math.sqrt(1 - sin_alpha * sin_alpha)
-        if not rho_bounds[0] <= rho <= rho_bounds[1]:
-            continue
-        residual_px = f * (rays @ normal - float(normal @ a)) / sin_alpha
-        inliers = np.abs(residual_px) <= config.inlier_px
-        count = int(inliers.sum())
-        if count > best_count:
-            best, best_count = inliers, count
-    if best is None or best_count < MIN_FIT_RAYS:
+    picks = np.argsort(rng.random((config.ransac_iterations, n)), axis=1)[:, :3]
+    a, b, c = rays[picks[:, 0]], rays[picks[:, 1]], rays[picks[:, 2]]
+    normals = np.cross(b - a, c - a)
+    norms = np.linalg.norm(normals, axis=1)
+    ok = norms >= DEGENERATE
+    normals = normals[ok] / norms[ok, None]
+    normals *= np.where(np.einsum("ij,ij->i", normals, a[ok]) < 0, -1.0, 1.0)[:, None]
+    cosines = np.einsum("ij,ij->i", normals, a[ok])
+    ok = (cosines > 0.0) & (cosines < 1.0)
+    normals, cosines = normals[ok], cosines[ok]
+    sines = np.sqrt(1.0 - cosines ** 2)
+    ok = (f * sines >= rho_bounds[0] * cosines) & (f * sines <= rho_bounds[1] * cosines)  # f tan(alpha) in bounds
+    if not ok.any():
+        return None
+    residual = f * (normals[ok] @ rays.T - cosines[ok, None]) / sines[ok, None]  # px
+    agree = np.abs(residual) <= config.inlier_px
+    best = agree[int(np.argmax(agree.sum(axis=1)))]
+    best_count = int(best.sum())
+    if best_count < MIN_FIT_RAYS:
         return None
     keep = best
     for _ in range(REFITS):

@@ -110,9 +110,9 @@ def coarse_circles(win: Window, expected: np.ndarray, bounds: tuple[float, float
 
 
 def edges(win: Window, centre: tuple[float, float], r: float, image_size: tuple[int, int],
-           config: BeaterDetectorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+          config: BeaterDetectorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Sub-pixel edge points along rays from `centre` (image pixels), their rays' angles, the angles of all
-    rays that stayed inside the image, and the median score outside the edges."""
+    rays that stayed inside the image, and the median score outside the edges. All rays at once."""
     w, h = image_size
     a = np.linspace(0.0, 2 * math.pi, config.rays, endpoint=False)
     t = np.arange(config.edge_band[0] * r, config.edge_band[1] * r, 1.0 / config.samples_per_px)
@@ -120,47 +120,66 @@ def edges(win: Window, centre: tuple[float, float], r: float, image_size: tuple[
     py = centre[1] + np.sin(a)[:, None] * t[None, :]
     inside_image = (px.min(axis=1) >= 0) & (px.max(axis=1) <= w - 1) & (py.min(axis=1) >= 0) & \
         (py.max(axis=1) <= h - 1)
-    mx, my = (px - win.x0).astype(np.float32), (py - win.y0).astype(np.float32)
-    prof = cv2.remap(win.score, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    lin = cv2.remap(win.linear, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    grad = np.gradient(prof, axis=1)
+    rays = np.nonzero(inside_image)[0]
+    if len(rays) == 0:
+        return np.zeros((0, 2)), np.zeros(0), a[inside_image], 0.0
+    mx, my = (px[rays] - win.x0).astype(np.float32), (py[rays] - win.y0).astype(np.float32)
+    prof = cv2.remap(win.score, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(float)
+    lin = cv2.remap(win.linear, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(float)
+    n = len(t)
     near = max(2, round(config.plateau_px[0] * config.samples_per_px))
     far = max(near + 2, round(config.plateau_px[1] * config.samples_per_px))
-    points: list[tuple[float, float]] = []
-    angles: list[float] = []
-    outside_levels: list[float] = []
-    quarter = max(MIN_LEVEL_SAMPLES, len(t) // LEVEL_SHARE)
-    for k in np.nonzero(inside_image)[0]:
-        g = grad[k]
-        # The first strong rise outward is the ball's edge (a shadow beside it makes a second one).
-        strong = np.nonzero(g >= config.first_edge * float(g.max()))[0]
-        if len(strong) == 0:
-            continue
-        m = int(strong[0])
-        while m + 1 < len(g) and g[m + 1] > g[m]:
-            m += 1
-        if m <= 0 or m >= len(t) - 1:
-            continue
-        inner = float(np.median(prof[k, max(0, m - quarter - 2):max(1, m - 2)]))
-        outer = float(np.median(prof[k, m + 2:m + quarter + 2])) if m + 2 < len(t) else float(prof[k, -1])
-        if outer - inner < win.min_step:
-            continue
-        # Sub-pixel: where the linear score crosses half-way between its levels just inside and outside.
-        lo_lin = float(np.median(lin[k, max(0, m - far):max(1, m - near)]))
-        hi_lin = float(np.median(lin[k, min(len(t) - 1, m + near):m + far])) if m + near < len(t) else float(lin[k, -1])
-        half = 0.5 * (lo_lin + hi_lin)
-        seg = lin[k, max(0, m - near):min(len(t), m + near + 1)]
-        above = np.nonzero(seg >= half)[0]
-        if len(above) == 0 or above[0] == 0:
-            continue
-        j = int(above[0])
-        frac = (half - seg[j - 1]) / max(seg[j] - seg[j - 1], MIN_EDGE_SLOPE)
-        tm = t[max(0, m - near) + j - 1] + frac * (t[1] - t[0])
-        points.append((centre[0] + math.cos(a[k]) * tm, centre[1] + math.sin(a[k]) * tm))
-        angles.append(float(a[k]))
-        outside_levels.append(outer)
-    outside = float(np.median(outside_levels)) if outside_levels else 0.0
-    return np.array(points).reshape(-1, 2), np.array(angles), a[inside_image], outside
+    quarter = max(MIN_LEVEL_SAMPLES, n // LEVEL_SHARE)
+    m = _edge_indices(np.gradient(prof, axis=1), config.first_edge)
+    ok = (m > 0) & (m < n - 1)
+    # The levels either side of the edge, and the linear score's plateaus for the sub-pixel crossing.
+    inner = _window_median(prof, np.maximum(0, m - quarter - 2), np.maximum(1, m - 2))
+    outer = np.where(m + 2 < n, _window_median(prof, m + 2, m + quarter + 2), prof[:, -1])
+    lo_lin = _window_median(lin, np.maximum(0, m - far), np.maximum(1, m - near))
+    hi_lin = np.where(m + near < n, _window_median(lin, np.minimum(n - 1, m + near), m + far), lin[:, -1])
+    ok &= outer - inner >= win.min_step
+    # Sub-pixel: where the linear score crosses half-way between its levels just inside and outside.
+    half = 0.5 * (lo_lin + hi_lin)
+    start = np.maximum(0, m - near)
+    idx = start[:, None] + np.arange(2 * near + 1)[None, :]
+    seg_ok = idx < np.minimum(n, m + near + 1)[:, None]
+    seg = np.take_along_axis(lin, np.minimum(idx, n - 1), axis=1)
+    above = seg_ok & (seg >= half[:, None])
+    j = np.argmax(above, axis=1)
+    ok &= above.any(axis=1) & (j > 0)
+    j = np.maximum(j, 1)
+    rows = np.arange(len(rays))
+    rise = np.maximum(seg[rows, j] - seg[rows, j - 1], MIN_EDGE_SLOPE)
+    tm = t[np.minimum(start + j - 1, n - 1)] + (half - seg[rows, j - 1]) / rise * (t[1] - t[0])
+    angles = a[rays][ok]
+    points = np.column_stack([centre[0] + np.cos(angles) * tm[ok], centre[1] + np.sin(angles) * tm[ok]])
+    outside = float(np.median(outer[ok])) if ok.any() else 0.0
+    return points.reshape(-1, 2), angles, a[inside_image], outside
+
+
+def _edge_indices(grad: np.ndarray, first_edge: float) -> np.ndarray:
+    """Each ray's edge sample: the first strong rise outward (a shadow beside the ball makes a second one),
+    climbed to its peak. -1 where a ray has no rise at all."""
+    strong = grad >= first_edge * grad.max(axis=1, keepdims=True)
+    m = np.where(strong.any(axis=1), np.argmax(strong, axis=1), -1)
+    rows = np.arange(len(grad))
+    climbing = m >= 0
+    while climbing.any():
+        nxt = np.minimum(m + 1, grad.shape[1] - 1)
+        climbing &= (m + 1 < grad.shape[1]) & (grad[rows, nxt] > grad[rows, np.maximum(m, 0)])
+        m = np.where(climbing, m + 1, m)
+    return m
+
+
+def _window_median(values: np.ndarray, start: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """Per row, the median of values[row, start:stop] (a window emptied by the ends is kept one sample
+    wide: such rows are not used)."""
+    n = values.shape[1]
+    start = np.clip(start, 0, n - 1)
+    stop = np.clip(stop, start + 1, n)
+    idx = start[:, None] + np.arange(max(1, int(np.max(stop - start, initial=1))))[None, :]
+    picked = np.take_along_axis(values, np.minimum(idx, n - 1), axis=1)
+    return np.nanmedian(np.where(idx < stop[:, None], picked, np.nan), axis=1)
 
 
 def largest_gap_deg(angles: np.ndarray, in_image: np.ndarray) -> float:
