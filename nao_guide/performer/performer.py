@@ -21,7 +21,6 @@ from nao_guide.core.placement import ACCEPTED, AcceptedRegion
 from nao_guide.core.player import PlannedStrike, Unplayable, first_bars, lead_in, plan_song
 from nao_guide.core.servo import ArmEstimate, ServoResult, VisualServo, corrected_targets
 from nao_guide.core.servo.thesis import ThesisServo
-from nao_guide.core.vision.beater import HOUGH
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
 from nao_guide.performer.events import (
     Done,
@@ -72,8 +71,6 @@ PLACE_MOVE_MINIMUM = 0.3
 """The shortest move (s) into place before a song (or what is left of it after a pause) starts."""
 LAST_NOTE_RING = 0.3
 """After the last strike, this long (s) before the song counts as done."""
-THESIS_DETECTOR = HOUGH.method
-"""The thesis' servo finds the heads as the thesis did: HoughCircles."""
 
 
 class Performer:
@@ -175,7 +172,7 @@ class Performer:
         self.motion.head_straight()  # from the side every later look comes from (approach.py)
         for _ in range(self.config.perceive_frames):
             self._check_stop()
-            image = self.eyes.look()
+            image = self.eyes.still_look()  # the instrument stands, the robot too: grain averaged out
             det = self.detector.detect(image)
             last = det
             if det.found and det.T_torso_instrument is not None:
@@ -211,11 +208,10 @@ class Performer:
         else:
             servo = VisualServo(self.T_torso_instrument, self.instrument, self.calibration, self.table, cfg.servo,
                                 sides=sides, estimates=self.estimates or None)
-        method = THESIS_DETECTOR if cfg.servo_method == "thesis" else None
         self._tell(ServoProgress(self.robot.time(), f"checking my aim with the {' and '.join(s.value for s in sides)} "
                                  "beater" + ("s" if len(sides) > 1 else "")))
         result, looks = drive(servo, self.motion, self.eyes, self._travel, cfg.servo_move_speed, SERVO_MOVE_MINIMUM,
-                              self.on_heads, method)
+                              self.on_heads)
         self.servo_looks += looks
         self.motion.head_straight()
         self.servo_result = result
@@ -410,6 +406,8 @@ class Performer:
                 if recovered is None:
                     report.messages.append(pause.why)
                     return False
+                if index >= len(plan):  # the last note was missed: the aim is checked for the next song
+                    break
                 targets, timing = recovered
                 plan, lost = rest_for(plan, index, timing, replan, targets)
                 if lost:  # the song was planned for arms that reached these bars before the pause

@@ -11,7 +11,7 @@ from nao_guide.core.kinematics.bar_move import Head
 from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.core.servo import ArmEstimate, ArmStatus, ServoResult, ServoStep, VisualServo
 from nao_guide.core.servo.thesis import ThesisServo
-from nao_guide.core.vision.beater import BeaterMethod
+from nao_guide.core.vision.beater import HOUGH, BeaterMethod
 from nao_guide.performer.events import PlayEvent, ServoProgress
 from nao_guide.performer.motion import Motion
 from nao_guide.performer.watching import Eyes, HeadsSeen
@@ -21,16 +21,20 @@ Travel = Callable[[Mapping[Side, np.ndarray], Mapping[Side, Head], float, float,
 
 
 def drive(servo: VisualServo | ThesisServo, motion: Motion, eyes: Eyes, travel: Travel, speed: float,
-          minimum: float, on_heads: HeadsSeen | None, method: BeaterMethod | None) -> tuple[ServoResult, int]:
+          minimum: float, on_heads: HeadsSeen | None) -> tuple[ServoResult, int]:
     """Run `servo` to its result on the robot: each step's moves (at `speed` of the joints' top speed, at
-    least `minimum` s), settled, then a frame and the heads in it. The result and the looks taken."""
+    least `minimum` s), settled, then a still look and the heads in it. The thesis' servo looks as the
+    thesis did: one frame, the heads found with HoughCircles. The result and the looks taken."""
+    thesis = isinstance(servo, ThesisServo)
+    look = eyes.look if thesis else eyes.still_look
+    method: BeaterMethod | None = HOUGH.method if thesis else None
     looks = 0
     step: ServoStep | ServoResult = servo.first()
     while isinstance(step, ServoStep):
         heads = {s: servo.estimates[s].head for s in step.commands}
         goals = {s: c.q for s, c in step.commands.items()}
         motion.settle(travel(goals, heads, speed, minimum, step.head_yaw))
-        image = eyes.look()
+        image = look()
         looks += 1
         expected = {s: c.expected_head for s, c in step.commands.items()}
         joints = {s: motion.robot.joint_positions(arm_joint_names(s)) for s in step.commands}
