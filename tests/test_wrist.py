@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from nao_guide.bench.play import SCALE, TEMPO, Conditions, before_the_torso, trial_scenario
+from nao_guide.core.frames import instrument_pose, rot_y, rot_z, transform
+from nao_guide.core.instrument import load_instrument
 from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.performer.schedule import Action
-from nao_guide.performer.wrist import MIN_STRIKES, WATCH_POLL, WristWatch
+from nao_guide.performer.wrist import MIN_STRIKES, WATCH_POLL, WristWatch, same_heights
 
 REST = 0.3
 FLICK = 2.0
@@ -187,3 +192,18 @@ def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
     assert watch.height_errors({}, moved, instrument) == {}
     watch.forget(Side.LEFT)
     assert watch.height_errors({}, T, instrument) == {}
+
+
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-0.3, 0.3))
+def test_the_blows_heights_hold_for_the_instrument_slid_or_turned_on_the_table(dx: float, dy: float,
+                                                                              turn: float) -> None:
+    """Slid or turned on the table (or seen again with a detection's scatter) the bars are as high as they
+    were: the heights the blows felt are kept. Lifted 2 mm, or tilted 1 degree along the row of bars (its
+    ends 2 mm up and down), they are not."""
+    instrument = load_instrument()
+    lean = transform(rot_y(math.radians(2.0)))  # a leaning torso sees the table tilted
+    T = lean @ instrument_pose(0.2, 0.01, -0.05, 0.02)
+    moved = T @ transform(rot_z(turn), np.array([dx, dy, 0.0]))
+    assert same_heights(T, moved, instrument)
+    assert not same_heights(T, T @ transform(np.eye(3), np.array([0.0, 0.0, 0.002])), instrument)
+    assert not same_heights(T, T @ transform(rot_y(math.radians(1.0)), np.zeros(3)), instrument)

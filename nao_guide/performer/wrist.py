@@ -54,6 +54,10 @@ PRESSED = 0.5
 MISSED_STEP = 0.0015
 """A flick not stopped by its bar: its head waits this much (m) lower than where it would just have
 reached the bar at the flick's deepest."""
+SAME_HEIGHTS = 0.0015
+"""A new perception of the instrument that puts every bar's top within this (m) of where the blows were felt
+keeps their heights: slid or turned on the table (or seen again with a detection's scatter) the bars are
+as high as they were; tilted or lifted, they are not."""
 MAX_HEIGHT_ERROR = 0.006
 """Height errors (m) are taken up to this size (a larger one is a bad reading, or a servo to do again)."""
 
@@ -126,6 +130,14 @@ def _blow(strike: _Strike, instrument: Instrument, heard: Sequence[bool] | None)
     return None if q is None else Blow(q, -PRESSED * instrument.give, True)
 
 
+def same_heights(T_a: np.ndarray, T_b: np.ndarray, instrument: Instrument) -> bool:
+    """Do the two instrument poses put every bar's top at the same height (along the first pose's normal,
+    within SAME_HEIGHTS)? The heights the blows felt hold for both then."""
+    spots = np.array([instrument.sweet_spot(k) for k in range(len(instrument.bars))])
+    normal = T_a[:3, 2]
+    return float(np.max(np.abs(apply(T_a, spots) @ normal - apply(T_b, spots) @ normal))) <= SAME_HEIGHTS
+
+
 class WristWatch:
     """While `reading`, reads the wrists through the strikes it is told of (`started`, then `tick` as time
     passes), and says how much later than predicted each arm's strikes met the bar (`lateness`)."""
@@ -188,7 +200,7 @@ class WristWatch:
         that bar struck, if it can tell), and how much later than predicted each arm's strikes met the bar
         (`lateness`)."""
         if T_torso_instrument is not None:
-            if self._blows_at is None or not np.allclose(self._blows_at, T_torso_instrument):
+            if self._blows_at is None or not same_heights(self._blows_at, T_torso_instrument, instrument):
                 self.blows.clear()
             self._blows_at = T_torso_instrument.copy()
             for side, strikes in self._strikes.items():
@@ -202,7 +214,7 @@ class WristWatch:
                       instrument: Instrument) -> dict[tuple[Side, int], float]:
         """How much lower (m) each arm's head waits at each bar it struck than its estimate (None: the model)
         says there, from the blows felt with the instrument where it stands (none if it has moved since)."""
-        if self._blows_at is None or not np.allclose(self._blows_at, T_torso_instrument):
+        if self._blows_at is None or not same_heights(self._blows_at, T_torso_instrument, instrument):
             return {}
         out = {}
         for (side, bar), blow in self.blows.items():
