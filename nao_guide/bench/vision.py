@@ -3,11 +3,10 @@
 Every trial places the instrument (mostly inside the accepted region, some just outside it, a few far enough
 out that it is partly out of view), lights the room with one of the thesis' presets perturbed the way real
 rooms differ from the day the key-frames were taken (lamp direction, strength and colour, ambient and window
-light), and sets the camera's exposure, blur and noise and the clutter on the table at random. Ours, with
-the whole key-frame set and with one key-frame (overhead light, as the thesis' baseline), sees the frame
-the robot perceives with (`performer.watching.still_image`: in a grainy, dim room successive frames
-averaged); the thesis' pipeline, with the set and with one key-frame, sees the first of them alone, as
-the thesis did. Then the instrument is nudged for a few frames while ours tracks it, frame by frame.
+light), and sets the camera's exposure, blur and noise and the clutter on the table at random. Each pipeline
+sees the very same frames: ours with the whole key-frame set, ours with one key-frame (overhead light, as
+the thesis' baseline), and the thesis' pipeline with the set and with one key-frame. Then the instrument is
+nudged for a few frames while ours tracks it.
 """
 
 from __future__ import annotations
@@ -27,8 +26,6 @@ from nao_guide.core.placement import ACCEPTED
 from nao_guide.core.vision.detector import PIPELINES, Detection, InstrumentDetector, PipelineConfig
 from nao_guide.core.vision.keyframes import KeyFrameSet
 from nao_guide.core.vision.tracking import InstrumentTracker
-from nao_guide.performer.records import DEFAULT_PLAY
-from nao_guide.performer.watching import still_image
 from nao_guide.robot.base import CameraImage
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import (
@@ -389,8 +386,7 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                 sim.place_instrument(T)
                 sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
                 sim.settle_camera()
-                first = robot.camera_image()
-                frame = still_image(robot, DEFAULT_PLAY.still_noise, DEFAULT_PLAY.still_frames, first)
+                frame = robot.camera_image()
                 tracker = InstrumentTracker(detectors["primary"])
                 truth = _truth(sim)
                 primary, _ = _timed(detectors["primary"], truth, tracker.update, frame)
@@ -399,9 +395,8 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                     not (primary.found and primary.error_mm < SUCCESS_MM)
                 if save_failures is not None and wrong:
                     _save_failure(save_failures, trial, frame.bgr, primary)
-                for key in ("single_keyframe", "baseline", "baseline_single_keyframe"):  # the thesis: one frame
-                    seen = frame if key == "single_keyframe" else first
-                    rec.outcomes[key].append(_timed(detectors[key], truth, detectors[key].detect, seen)[0])
+                for key in ("single_keyframe", "baseline", "baseline_single_keyframe"):
+                    rec.outcomes[key].append(_timed(detectors[key], truth, detectors[key].detect, frame)[0])
                 if regions[i] != "out_of_view" and tracker.tracking:
                     for _k in range(c.track_frames):
                         step, turn = c.track_step

@@ -172,7 +172,7 @@ class Performer:
         self.motion.head_straight()  # from the side every later look comes from (approach.py)
         for _ in range(self.config.perceive_frames):
             self._check_stop()
-            image = self.eyes.still_look()  # the instrument stands, the robot too: grain averaged out
+            image = self.eyes.look()
             det = self.detector.detect(image)
             last = det
             if det.found and det.T_torso_instrument is not None:

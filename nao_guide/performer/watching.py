@@ -42,9 +42,10 @@ def frames_for(noise: float, wanted: float, most: int) -> int:
 
 def still_image(robot: Robot, wanted: float, most: int, first: CameraImage | None = None) -> CameraImage:
     """A frame of a still scene: in a dim room the camera's gain makes the frame grainy and the black beater
-    heads' edges (and the instrument's features) drown in it, so successive frames are averaged, as many as
-    bring the grain down to `wanted` (at most `most`), from `first` if it is given. The time and camera
-    pose are the first frame's."""
+    heads' edges drown in it, so successive frames are averaged, as many as bring the grain down to `wanted`
+    (at most `most`), from `first` if it is given. The time and camera pose are the first frame's. (Not for
+    the instrument: on the dark preset's frames it found none that one frame had not; what is too dark
+    there is the scene, not the grain: bench vision seed 2026, 30 dark trials, 15 found either way.)"""
     first = first if first is not None else robot.camera_image()
     n = frames_for(grain(first.bgr), wanted, most)
     frames = [first]
@@ -72,8 +73,7 @@ class Eyes:
         return self.robot.camera_image()
 
     def still_look(self) -> CameraImage:
-        """A frame for the beater heads or the instrument while the robot and the instrument are still
-        (`still_image`)."""
+        """A frame for the beater heads while the head and arms are still (`still_image`)."""
         return still_image(self.robot, self.config.still_noise, self.config.still_frames)
 
     def heads(self, image: CameraImage, expected: Mapping[Side, np.ndarray], others: Mapping[Side, np.ndarray],
