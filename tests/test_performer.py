@@ -14,6 +14,7 @@ from nao_guide.core.frames import instrument_pose, planar_yaw
 from nao_guide.core.kinematics import load_reach_table
 from nao_guide.core.music.songs import parse_song
 from nao_guide.core.nao_model import SIDES, Side
+from nao_guide.core.player import TooFast
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.keyframes import load_keyframe_set
@@ -322,3 +323,25 @@ def test_after_a_pause_a_bar_its_arm_no_longer_reaches_goes_to_the_other_arm() -
 
     rest, lost = rest_for(plan, 6, timing, unplayable, [])  # type: ignore[arg-type]
     assert rest == plan and len(lost) == 2
+
+
+FAST = parse_song("X:1\nT:Fast\nM:4/4\nL:1/16\nQ:1/4=120\nK:C\nC D C D C D C D C4 C4 |]\n", "<fast>")
+"""Sixteenths between C5 and D5 with one arm: too fast for it at 120 beats a minute."""
+
+
+def test_a_song_too_fast_for_the_arms_is_refused_or_played_as_fast_as_they_can(session) -> None:  # type: ignore[no-untyped-def]
+    """Asked for, the tempo is kept or the song refused (the user chose it); `slower` plays it at the fastest
+    tempo the arms can, planned with the very targets it is played with (two plans from two sets of
+    targets, one before getting ready and one after, disagreed by half a beat a minute: bench play lab
+    trial 2 then played nothing of Frère Jacques)."""
+    sim, robot, performer, _, _ = session
+    _ready(performer)
+    with pytest.raises(TooFast) as caught:
+        performer.play(FAST, 120)
+    start = robot.time()
+    report = performer.play(FAST, 120, slower=True)
+    assert report.completed
+    assert caught.value.max_bpm is not None and report.tempo == pytest.approx(caught.value.max_bpm, abs=1.0)
+    assert report.tempo < 120
+    score = score_report(report, sim.hits.since(start))
+    assert score.right == len(score.notes) == 10

@@ -162,12 +162,7 @@ def play_at_tempo(performer: Performer, song: Song) -> PerformanceReport:
     """`song` at TEMPO, or at the fastest tempo the arms as they stand can play it; a song with a bar out of
     reach with this grip is a report of nothing played (every note of it is missed)."""
     try:
-        try:
-            return performer.play(song, TEMPO)
-        except TooFast as fast:
-            if fast.max_bpm is None:
-                raise
-            return performer.play(song, fast.max_bpm)
+        return performer.play(song, TEMPO, slower=True)
     except Unplayable as exc:
         return PerformanceReport(song.title, TEMPO, planned=0, messages=[str(exc)])
 

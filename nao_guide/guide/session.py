@@ -14,7 +14,7 @@ from nao_guide.core.kinematics import ReachTable
 from nao_guide.core.music.song import Song
 from nao_guide.core.nao_model import SIDES, Side
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion, Advice, AdviceKind, Advisor
-from nao_guide.core.player import TooFast, Unplayable
+from nao_guide.core.player import Unplayable
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.beater import HeadSighting
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
@@ -345,13 +345,9 @@ class Guide:
         self._set_stage(Stage.PLAY)
         self.say("play_start", title=song.title or "")
         try:
-            try:
-                report = self.performer.play(song, tempo)
-            except TooFast as fast:  # too fast for the arms as they stand: at the fastest tempo they can
-                if fast.max_bpm is None:
-                    raise
-                self._problem(f"{song.title}: played at {fast.max_bpm:.0f} beats a minute (too fast for my arms)")
-                report = self.performer.play(song, fast.max_bpm)
+            report = self.performer.play(song, tempo, slower=True)  # too fast for the arms: as fast as they can
+            if report.tempo < (tempo or song.tempo.bpm):
+                self._problem(f"{song.title}: played at {report.tempo:.0f} beats a minute (too fast for my arms)")
         except Unplayable as exc:
             report = PerformanceReport(song.title or "untitled", tempo or song.tempo.bpm, messages=[str(exc)])
         self.result.report = report

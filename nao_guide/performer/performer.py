@@ -18,7 +18,7 @@ from nao_guide.core.music.listening import learn_bar_sounds
 from nao_guide.core.music.song import Song
 from nao_guide.core.nao_model import SIDES, Side
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion
-from nao_guide.core.player import PlannedStrike, Unplayable, first_bars, lead_in, plan_song
+from nao_guide.core.player import PlannedStrike, TooFast, Unplayable, first_bars, lead_in, plan_song
 from nao_guide.core.servo import ArmEstimate, ServoResult, VisualServo, corrected_targets
 from nao_guide.core.servo.thesis import ThesisServo
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
@@ -340,9 +340,10 @@ class Performer:
         self._tell(Status(self.robot.time(), f"I know how my bars sound: {self.bar_sounds.describe()}"))
         self.doubted |= {n.planned.side for n in tuning.notes if not self.bar_sounds.learned[n.planned.bar]}
 
-    def play(self, song: Song, tempo: float | None = None) -> PerformanceReport:
+    def play(self, song: Song, tempo: float | None = None, slower: bool = False) -> PerformanceReport:
         """Play `song` (perceiving and servoing first if needed). Raises player.Unplayable / TooFast when the
-        song cannot be played at that tempo; a stop request ends it early (report.stopped)."""
+        song cannot be played at that tempo (`slower`: it is played at the fastest tempo the arms can, as
+        they stand once ready, in report.tempo); a stop request ends it early (report.stopped)."""
         bpm = float(tempo if tempo is not None else song.tempo.bpm)
         report = PerformanceReport(song.title or "untitled", bpm)
         self._stop_requested_at = math.nan
@@ -354,17 +355,16 @@ class Performer:
                 self.safe_pose()
                 return report
             with self.wrists.reading(self.motion, self.servo_enabled):  # each song's blows time the next's
-                self._perform(song, tempo, report)  # (the learning strikes' lateness falls short for songs)
+                self._perform(song, tempo, report, slower=slower)  # (the learning strikes' lateness falls short)
             self.wrists.lateness()
         except PerformanceStopped:
             self._halt(report)
         return report
 
     def _perform(self, song: Song, tempo: float | None, report: PerformanceReport,
-                 learning: list[Strike] | None = None) -> None:
+                 learning: list[Strike] | None = None, slower: bool = False) -> None:
         """Plan `song` where the instrument stands and play it into `report` (`learning`: the notes are
-        learning strikes, kept as heard)."""
-        bpm = report.tempo
+        learning strikes, kept as heard; `slower`: see `play`)."""
         targets = self.targets()
         timing = self._timing(targets)
 
@@ -373,13 +373,19 @@ class Performer:
                              arm_of_bar=arm_of_bar(targets, self.config.servo.beyond_middle), timing=timing)
 
         try:
-            plan = replan(targets, timing)
+            try:
+                plan = replan(targets, timing)
+            except TooFast as fast:  # planned with the very targets it is played with: the tempo holds
+                if not slower or fast.max_bpm is None:
+                    raise
+                tempo = report.tempo = fast.max_bpm
+                plan = replan(targets, timing)
         except Unplayable:
             self.safe_pose()
             raise
         report.planned = len(plan)
         report.notes = [NotePlayed(p, i, math.nan) for i, p in enumerate(plan)]
-        self._tell(Status(self.robot.time(), f"playing {report.title} at {bpm:g} beats a minute: "
+        self._tell(Status(self.robot.time(), f"playing {report.title} at {report.tempo:g} beats a minute: "
                           f"{len(plan)} strikes"))
         if self._play_all(plan, targets, timing, report, replan, learning):
             self.motion.wait_until(self.robot.time() + LAST_NOTE_RING)
@@ -472,8 +478,11 @@ class Performer:
         assert self.T_torso_instrument is not None
         if self.servo_enabled:
             sides = list(pause.reservo)  # missed notes: servo again from what the session has seen
-            if moved_since(old, self.T_torso_instrument) and not sides:
-                sides = self._slipped()
+            if moved_since(old, self.T_torso_instrument) and not sides:  # has a beater slipped? one look
+                servo = VisualServo(self._pose(), self.instrument, self.calibration, self.table, self.config.servo,
+                                    estimates=self.estimates)
+                sides = self.recovery.slipped(servo, self.estimates, self._bar_surfaces(), self._pose()[:3, 2],
+                                              self.on_heads)
                 for s in sides:  # a beater that slipped starts afresh
                     self.estimates.pop(s, None)
                     self.wrists.forget(s)
@@ -485,12 +494,6 @@ class Performer:
                     return None
         targets = self.targets()
         return targets, self._timing(targets)
-
-    def _slipped(self) -> list[Side]:
-        """One look at both beaters over their E bars: the arms whose head is not where the estimate says."""
-        servo = VisualServo(self._pose(), self.instrument, self.calibration, self.table, self.config.servo,
-                            estimates=self.estimates)
-        return self.recovery.slipped(servo, self.estimates, self._bar_surfaces(), self._pose()[:3, 2], self.on_heads)
 
 
 __all__ = ["Performer"]
