@@ -152,8 +152,9 @@ def blow_at(watch: WristWatch, wrist: Wrist, side: Side, bar: int, hover: np.nda
 def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
     """When a blow was stopped the real head was on its bar: the sooner a flick was stopped, the lower the
     head really waited than the estimate says (a stop later says nothing: a stiff arm presses on). A bar the
-    ear did not hear waits lower than where the flick would just have reached it. The heights hold for the
-    instrument where they were felt, and an arm whose beater moved in its hand forgets them."""
+    ear did not hear waits lower than where the flick would just have reached it. The heights hold while the
+    bars are as high as where they were felt (slid on the table, not lifted), and an arm whose beater moved in
+    its hand forgets them."""
     from nao_guide.core.frames import apply
     from nao_guide.core.instrument import load_instrument
     from nao_guide.core.kinematics import bar_targets
@@ -187,9 +188,10 @@ def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
     later = watch.height_errors({}, T, instrument)[(Side.LEFT, 2)]
     assert 0.0 <= later < errors[(Side.LEFT, 2)]  # stopped later: it waited higher (but not above its estimate)
     assert errors[(Side.LEFT, 3)] <= -MISSED_STEP  # not heard: it waits lower from now on
-    moved = T.copy()
-    moved[0, 3] += 0.005
-    assert watch.height_errors({}, moved, instrument) == {}
+    slid = T @ transform(None, np.array([0.005, 0.0, 0.0]))  # along the table
+    lifted = T @ transform(None, np.array([0.0, 0.0, 0.003]))
+    assert watch.height_errors({}, slid, instrument) == pytest.approx(watch.height_errors({}, T, instrument), abs=1e-6)
+    assert watch.height_errors({}, lifted, instrument) == {}
     watch.forget(Side.LEFT)
     assert watch.height_errors({}, T, instrument) == {}
 

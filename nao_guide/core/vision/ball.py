@@ -98,7 +98,7 @@ def ransac_sphere(rays: np.ndarray, radius: float, f: float, rho_bounds: tuple[f
     if n < MIN_FIT_RAYS:
         return None
     rng = np.random.default_rng(config.ransac_seed)
-    picks = np.argsort(rng.random((config.ransac_iterations, n)), axis=1)[:, :3]
+    picks = np.array([rng.choice(n, 3, replace=False) for _ in range(config.ransac_iterations)])
     a, b, c = rays[picks[:, 0]], rays[picks[:, 1]], rays[picks[:, 2]]
     normals = np.cross(b - a, c - a)
     norms = np.linalg.norm(normals, axis=1)
