@@ -16,8 +16,6 @@ from nao_guide.core.frames import apply, inverse
 from nao_guide.core.kinematics import Correction, bar_targets, default_bars, load_reach_table, outermost_bar
 from nao_guide.core.nao_model import SIDES, arm_joint_names
 from nao_guide.core.vision.beater import HOUGH, OURS, detect_heads, sphere_features
-from nao_guide.performer.records import DEFAULT_PLAY
-from nao_guide.performer.watching import still_image
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import default_scenario, with_overrides
 from nao_guide.robot.sim.self_calibration import robot_calibration
@@ -31,8 +29,7 @@ ball into the other (seed 7's first frame had them 15 mm apart), which playing n
 def measure_detection(frames: int, seed: int, progress: Callable[[str], None]) -> dict[str, Any]:
     """Both methods on the same frames: heads at random offsets from their hover points (the search is
     centred on the hover point), every lighting preset, lens distortion none/v5/v6; one frame in five has a
-    beater taken away. The frame is the servo's still look (several averaged where it is grainy); the
-    thesis' method gets its first frame alone, as the thesis' servo does."""
+    beater taken away."""
     table = load_reach_table()
     rng = np.random.default_rng([seed, 0xDE7])
     results: dict[str, dict[str, list[Any]]] = {m.method: {"errors": [], "missed": [], "false": []}
@@ -64,13 +61,11 @@ def measure_detection(frames: int, seed: int, progress: Callable[[str], None]) -
             if absent is not None:
                 sim.take_beater(absent)
                 absent_frames += 1
-            first = robot.camera_image()
-            still = still_image(robot, DEFAULT_PLAY.still_noise, DEFAULT_PLAY.still_frames, first)
+            image = robot.camera_image()
             expected = {s: targets[bars[s]].hover for s in SIDES}
             truth_cam = {s: apply(inverse(sim.true_camera_pose()), sim.true_beater_head(s)) for s in SIDES}
             for config in (OURS, HOUGH):
                 t0 = time.perf_counter()
-                image = still if config is OURS else first
                 seen = detect_heads(image.bgr, image.T_torso_camera, calibration, expected, config)
                 timing[config.method] += time.perf_counter() - t0
                 r = results[config.method]

@@ -76,14 +76,6 @@ class PlayConfig:
     """How long to wait for a person to put the instrument back before giving up."""
     perceive_frames: int = 6
     """Frames tried to find the instrument before giving up."""
-    still_frames: int = 4
-    """A look at the beater heads with the head and arms still averages up to this many frames where the
-    frame is grainy (a dim room, the camera at high gain: performer/watching.py) ..."""
-    still_noise: float = 6.0
-    """... as many as bring the grain (grey levels, one sigma) down to this: one frame in daylight and
-    under the lamps (about 2.2 measured in the lab world), two under the weak south lamp (8), four in the
-    dark preset (11.5). Measured on a worn robot in the dark preset: four frames found 23 of 30 head
-    sightings the detector refused on one frame (13 of 30)."""
     listen: bool = True
     """Check notes by ear when there is an ear."""
     misses_to_reservo: int = 2

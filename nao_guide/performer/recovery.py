@@ -67,7 +67,7 @@ class Recovery:
         goals = {s: c.q for s, c in step.commands.items()}
         self.motion.settle(self.motion.travel(goals, heads, self.config.servo_move_speed, SLIP_CHECK_MINIMUM,
                                               bars, normal))
-        image = self.eyes.still_look()
+        image = self.eyes.look()
         expected = {s: c.expected_head for s, c in step.commands.items()}
         sightings = self.eyes.heads(image, expected, expected, self.config.servo.search_radius, on_heads)
         out = [s for s in SIDES if s not in step.commands]

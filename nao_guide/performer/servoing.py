@@ -23,18 +23,16 @@ Travel = Callable[[Mapping[Side, np.ndarray], Mapping[Side, Head], float, float,
 def drive(servo: VisualServo | ThesisServo, motion: Motion, eyes: Eyes, travel: Travel, speed: float,
           minimum: float, on_heads: HeadsSeen | None) -> tuple[ServoResult, int]:
     """Run `servo` to its result on the robot: each step's moves (at `speed` of the joints' top speed, at
-    least `minimum` s), settled, then a still look and the heads in it. The thesis' servo looks as the
-    thesis did: one frame, the heads found with HoughCircles. The result and the looks taken."""
-    thesis = isinstance(servo, ThesisServo)
-    look = eyes.look if thesis else eyes.still_look
-    method: BeaterMethod | None = HOUGH.method if thesis else None
+    least `minimum` s), settled, then a frame and the heads in it (the thesis' servo finds them as the thesis
+    did, with HoughCircles). The result and the looks taken."""
+    method: BeaterMethod | None = HOUGH.method if isinstance(servo, ThesisServo) else None
     looks = 0
     step: ServoStep | ServoResult = servo.first()
     while isinstance(step, ServoStep):
         heads = {s: servo.estimates[s].head for s in step.commands}
         goals = {s: c.q for s, c in step.commands.items()}
         motion.settle(travel(goals, heads, speed, minimum, step.head_yaw))
-        image = look()
+        image = eyes.look()
         looks += 1
         expected = {s: c.expected_head for s, c in step.commands.items()}
         joints = {s: motion.robot.joint_positions(arm_joint_names(s)) for s in step.commands}
