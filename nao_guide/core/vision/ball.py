@@ -98,6 +98,8 @@ def ransac_sphere(rays: np.ndarray, radius: float, f: float, rho_bounds: tuple[f
     if n < MIN_FIT_RAYS:
         return None
     rng = np.random.default_rng(config.ransac_seed)
+    # Drawn one by one as before (cheap): the same samples give the same fits the servo was measured with;
+    # drawn all at once (another stream) they moved lab trial 0's second scale to 22 of 23.
     picks = np.array([rng.choice(n, 3, replace=False) for _ in range(config.ransac_iterations)])
     a, b, c = rays[picks[:, 0]], rays[picks[:, 1]], rays[picks[:, 2]]
     normals = np.cross(b - a, c - a)
