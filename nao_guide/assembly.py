@@ -2,7 +2,7 @@
 (the reach table and the key-frame set), the camera calibration, the instrument detector and, in the
 simulation, its ear; a Performer or a Guide is then made from these parts.
 
-    knowledge = Knowledge.load()                                   # slow: load once, share between sessions
+    knowledge = Knowledge.load(instrument=scenario.instrument.load_instrument())  # slow: load once, share
     with assemble(SessionSpec(url=None, scenario=scenario), knowledge) as parts:
         report = parts.performer(progress=show).play(song)
 
@@ -16,15 +16,24 @@ real NAO).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
 
+from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.kinematics import ReachTable, load_reach_table
+from nao_guide.core.kinematics.span import arm_span
+from nao_guide.core.tomlfile import FileProblem
 from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.detector import InstrumentDetector
-from nao_guide.core.vision.keyframes import DEFAULT_SET, KeyFrameSet, load_keyframe_set
+from nao_guide.core.vision.keyframes import (
+    KeyFrameSet,
+    default_set_name,
+    has_keyframe_set,
+    load_keyframe_set,
+    user_root,
+)
 from nao_guide.guide import DEFAULT_GUIDE, Guide, GuideConfig, Listener, SimHooks
 from nao_guide.performer import DEFAULT_PLAY, Ear, Performer, PlayConfig, Progress
 from nao_guide.robot.base import Robot
@@ -41,15 +50,34 @@ TableProgress = Callable[[int, int], None]
 
 @dataclass(frozen=True)
 class Knowledge:
-    """What every session shares and is slow to load: the reach table and the key-frame set (a run of many
-    sessions loads it once)."""
+    """What every session shares and is slow to load: the instrument, its reach table and a key-frame set of
+    it (a run of many sessions loads them once)."""
 
     table: ReachTable
     kset: KeyFrameSet
+    instrument: Instrument = field(default_factory=load_instrument)
 
     @classmethod
-    def load(cls, keyframes: str | Path = DEFAULT_SET, table_progress: TableProgress | None = None) -> Knowledge:
-        return cls(load_reach_table(progress=table_progress), load_keyframe_set(keyframes))
+    def load(cls, keyframes: str | Path | None = None, table_progress: TableProgress | None = None,
+             instrument: Instrument | None = None, simulated: bool = False,
+             progress: Callable[[str], None] | None = None) -> Knowledge:
+        """For `instrument` (default: the shipped one): its key-frame set (`keyframes`, default the one named
+        after it), refused if it shows another instrument, and its reach table. An instrument the arms do
+        not span is refused (`arm_span`: the message names the bars). `simulated`: an instrument with no
+        set yet gets one taken in the simulation the first time, as its owner would with `nao-guide
+        keyframes capture`, and kept in the user's data folder."""
+        instrument = instrument or load_instrument()
+        name = keyframes or default_set_name(instrument)
+        if simulated and keyframes is None and not has_keyframe_set(name):
+            from nao_guide.robot.sim.keyframe_capture import capture_for
+
+            capture_for(instrument, user_root() / name, progress)
+        kset = load_keyframe_set(name, instrument)
+        table = load_reach_table(instrument, progress=table_progress)
+        span = arm_span(instrument, table=table, edges_too=False)
+        if not span.playable:
+            raise FileProblem(instrument.source, span.message(), fix="play an instrument with fewer or narrower bars")
+        return cls(table, kset, instrument)
 
 
 KnowledgeSource = Knowledge | Callable[[], Knowledge]
@@ -117,6 +145,10 @@ def assemble(spec: SessionSpec, knowledge: KnowledgeSource) -> Assembly:
     try:
         known = knowledge if isinstance(knowledge, Knowledge) else knowledge()
         sim = robot.sim
+        if sim is not None and sim.instrument.geometry_id != known.instrument.geometry_id:
+            raise FileProblem(known.instrument.source, f"the robot was told it plays '{known.instrument.name}', "
+                              f"but the simulated table has '{sim.instrument.name}' ({sim.instrument.source})",
+                              fix="give the same instrument to both (--instrument FILE sets both)")
         if spec.calibration is not None:
             calibration = spec.calibration
         elif sim is not None:
@@ -125,7 +157,7 @@ def assemble(spec: SessionSpec, knowledge: KnowledgeSource) -> Assembly:
             calibration = robot_calibration(sim.scenario)  # `nao-guide calibrate` in that world, kept on disk
         else:
             calibration = known.kset.calibration
-        detector = InstrumentDetector.from_set(known.kset, calibration)
+        detector = InstrumentDetector.from_set(known.kset, calibration, instrument=known.instrument)
         if spec.prepare_views:
             detector.prepare_views()
         ear: Ear | None = None

@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "nao_guide.commands.bench",
     "nao_guide.commands.naoqi",
     "nao_guide.commands.songs",
+    "nao_guide.commands.instrument",
     "nao_guide.commands.keyframes",
     "nao_guide.commands.calibrate",
     "nao_guide.commands.play",
@@ -25,7 +26,7 @@ COMMAND_MODULES = (
 
 def build_parser() -> argparse.ArgumentParser:
 
-    from nao_guide.commands.common import add_robot_argument
+    from nao_guide.commands.common import add_instrument_argument, add_robot_argument
 
     parser = argparse.ArgumentParser(prog="nao-guide", description="A NAO that plays the metallophone. "
                                      "With no command: the terminal guide (in a terminal), else a headless "
@@ -34,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-o", "--output", default="nao-guide-output",
                         help="folder for the files the app writes (the editor's songs to listen to)")
     add_robot_argument(parser)
+    add_instrument_argument(parser)
     parser.add_argument("--lang", choices=("en", "nl"), default="en", help="the robot's language (default en)")
     parser.add_argument("--script", metavar="FILE", help="drive the terminal guide from a file of key presses, "
                         "headless (one step a line: a key, press KEYS, type TEXT, wait S, wait-for SCREEN, "
@@ -54,7 +56,7 @@ def _default(args: argparse.Namespace) -> int:
         return _run_app(args, script=args.script)
     if sys.stdin.isatty() and sys.stdout.isatty():
         return _run_app(args)
-    from nao_guide.commands.common import robot_url_from_args, scenario_from_args
+    from nao_guide.commands.common import chosen_instrument, robot_url_from_args, scenario_from_args
     from nao_guide.headless import DEMO_SONG, run_headless
     from nao_guide.robot.connect import is_simulation
 
@@ -62,19 +64,26 @@ def _default(args: argparse.Namespace) -> int:
         print("nao-guide: the terminal guide needs a terminal; without one, play a song on the robot with "
               "`nao-guide play SONG --robot URL`", file=sys.stderr)
         return 2
-    return run_headless(scenario_from_args(args) if args.scenario else None, DEMO_SONG, args.lang, sys.stdout)
+    given = args.scenario or chosen_instrument(args)
+    return run_headless(scenario_from_args(args) if given else None, DEMO_SONG, args.lang, sys.stdout)
 
 
 def _run_app(args: argparse.Namespace, script: str | None = None) -> int:
     from pathlib import Path
 
-    from nao_guide.commands.common import robot_url_from_args
+    from nao_guide.commands.common import chosen_instrument, robot_url_from_args, scenario_from_args
+    from nao_guide.robot.connect import is_simulation
 
     graphics = script is None and _terminal_shows_graphics()
     from nao_guide.app import AppConfig, NaoGuideApp, run_script
 
     url = robot_url_from_args(args)
-    config = AppConfig(robot_url=url, scenario=args.scenario, lang=args.lang, graphics=graphics, visitor=args.visitor,
+    instrument = chosen_instrument(args)
+    if instrument is None and args.scenario and is_simulation(url):
+        file = scenario_from_args(args).instrument.file  # the instrument on the scenario's table
+        instrument = str(file) if file is not None else None
+    config = AppConfig(robot_url=url, scenario=args.scenario, instrument=instrument, lang=args.lang,
+                       graphics=graphics, visitor=args.visitor,
                        audio=script is None, output_dir=Path(args.output), connect_at_start=script is None and
                        bool(url))
     app = NaoGuideApp(config)

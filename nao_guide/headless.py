@@ -23,6 +23,7 @@ from typing import IO, Any
 
 from nao_guide.assembly import Knowledge, SessionSpec, assemble
 from nao_guide.core.atomic import write_text_atomic
+from nao_guide.core.instrument import Instrument
 from nao_guide.core.music.song import Song
 from nao_guide.guide import (
     DEFAULT_GUIDE,
@@ -94,7 +95,8 @@ def run_session(scenario: Any, song: Song, lang: str = "en", out: IO[str] | None
     from nao_guide.robot.sim.visitor import DEFAULT_VISITOR, SimVisitor
 
     wall = time.perf_counter()
-    parts = assemble(SessionSpec(scenario=scenario, prepare_views=True), knowledge or Knowledge.load())
+    known = knowledge or Knowledge.load(instrument=scenario.instrument.load_instrument(), simulated=True)
+    parts = assemble(SessionSpec(scenario=scenario, prepare_views=True), known)
     sim = parts.sim
     try:
         if sim is None:
@@ -170,12 +172,13 @@ def summary_lines(s: dict[str, Any]) -> list[str]:
             f"wall; {'OK' if s['ok'] else 'NOT OK'}"]
 
 
-def load_song(song: str | Song | None) -> Song:
+def load_song(song: str | Song | None, instrument: Instrument | None = None) -> Song:
+    """A song by name (None: DEMO_SONG), read against `instrument` (default: the shipped one)."""
     if isinstance(song, Song):
         return song
     from nao_guide.core.music.library import SongLibrary
 
-    return SongLibrary().load(song or DEMO_SONG)
+    return SongLibrary(instrument=instrument).load(song or DEMO_SONG)
 
 
 def run_headless(scenario: Any = None, song: str | Song | None = None, lang: str = "en",
@@ -189,7 +192,7 @@ def run_headless(scenario: Any = None, song: str | Song | None = None, lang: str
     sc = scenario if scenario is not None else demo_scenario()
     if sc.instrument.mode != "visitor" or sc.beaters.in_hands:
         sc = with_overrides(sc, instrument__mode="visitor", beaters__in_hands=False)
-    summary = run_session(sc, load_song(song), lang, out)
+    summary = run_session(sc, load_song(song, sc.instrument.load_instrument()), lang, out)
     if out is not None:
         for line in summary_lines(summary):
             print(line, file=out, flush=True)

@@ -83,7 +83,7 @@ def test_shipped_scenarios_say_what_the_brief_asked() -> None:
 
 def test_a_full_file_is_read_into_every_field(tmp_path: Path) -> None:
     (tmp_path / "inst.toml").write_text((Path(__file__).resolve().parents[1]
-                                         / "nao_guide/data/metallophone.toml").read_text())
+                                         / "nao_guide/data/instruments/metallophone.toml").read_text())
     path = tmp_path / "full.toml"
     path.write_text("""
 name = "full"

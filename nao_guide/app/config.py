@@ -71,6 +71,9 @@ class AppConfig:
     """None, "" or "sim": the embedded simulation (robot.connect.is_simulation); else a NAO's address
     (tcp://HOST:9559)."""
     scenario: str | None = None
+    instrument: str | None = None
+    """The metallophone (an instrument file or a shipped one's name; None: the scenario's in the simulation,
+    else the shipped one): the robot plays it and, in the simulation, it stands on the table."""
     lang: str = "en"
     graphics: bool = False
     """Camera previews with sixel/kitty graphics (chosen by the command line for a real terminal)."""

@@ -196,8 +196,7 @@ def open_session(config: AppConfig, listener: Callable[[GuideEvent], None],
                  progress: Callable[[str], None]) -> Session:
     """Connect (simulation or NAO), load the reach table and key-frames, and make the Guide."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
-    from nao_guide.core.kinematics import load_reach_table
-    from nao_guide.core.vision.keyframes import DEFAULT_SET, load_keyframe_set
+    from nao_guide.core.instrument import instrument_file, load_instrument
     from nao_guide.robot.connect import safe_stop
     from nao_guide.speech import make_speaker
 
@@ -209,17 +208,20 @@ def open_session(config: AppConfig, listener: Callable[[GuideEvent], None],
         scenario = load_scenario(config.scenario) if config.scenario else default_scenario()
         # the visitor hands the beaters over when asked: the robot starts with empty hands
         scenario = with_overrides(scenario, beaters__in_hands=False)
+        if config.instrument:
+            scenario = with_overrides(scenario, instrument__file=instrument_file(config.instrument))
         if config.visitor:
             scenario = with_overrides(scenario, instrument__mode="visitor")
     else:
         progress(f"connecting to {config.robot_url} ...")
 
     def knowledge() -> Knowledge:  # loaded once the robot answers, so a robot out of reach is said at once
-        progress("loading what the robot knows about its arms ...")
-        table = load_reach_table(progress=lambda done, total: progress(
+        progress("loading what the robot knows about its arms and the instrument ...")
+        instrument = (scenario.instrument.load_instrument() if scenario is not None
+                      else load_instrument(config.instrument))
+        return Knowledge.load(instrument=instrument, simulated=scenario is not None, progress=progress,
+                              table_progress=lambda done, total: progress(
             f"working out where the arms can reach (once; it is kept) ... {100 * done // max(total, 1)} %"))
-        progress("loading the key-frames to find the instrument ...")
-        return Knowledge(table, load_keyframe_set(DEFAULT_SET))
 
     parts = assemble(SessionSpec(config.robot_url, scenario), knowledge)
     sim = parts.sim

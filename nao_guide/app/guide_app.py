@@ -52,7 +52,7 @@ class NaoGuideApp(Connecting):
         super().__init__()
         self.config = config or AppConfig()
         self.connector = connector or open_session
-        self.instrument = instrument or load_instrument()
+        self.instrument = instrument or load_instrument(self.config.instrument)
         self.library = library or SongLibrary(user=self.config.songs_dir, instrument=self.instrument)
         self.next_song = ""
         self._flow_screen: FlowName = "welcome"

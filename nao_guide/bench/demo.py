@@ -21,6 +21,7 @@ import numpy as np
 from nao_guide.assembly import Knowledge
 from nao_guide.bench.resume import RESUME_KEY, resumed, run_key
 from nao_guide.bench.scenarios import PRESETS, PROFILES, GripLimits, random_grips
+from nao_guide.core.instrument import instrument_file, load_instrument
 from nao_guide.core.music.song import Song
 from nao_guide.core.nao_model import Side
 from nao_guide.headless import load_song, run_session, summary_lines, write_json
@@ -37,15 +38,18 @@ SCENARIO_STREAM = 0xDE30
 """Mixed into the seed so that the random demo's draws are its own."""
 
 
-def random_scenario(index: int, seed: int, realism: Realism = DEFAULT_REALISM) -> Scenario:
+def random_scenario(index: int, seed: int, realism: Realism = DEFAULT_REALISM,
+                    instrument: Path | None = None) -> Scenario:
     """Scenario `index` of a random run: visitor placement (seeded drop-off), one of the lighting presets,
     a v5, v6 (invented joint-error tables, not measured robots) or random robot profile, beaters handed
-    over with random grips, a little clutter; in the world of `realism` (the lab unless told)."""
+    over with random grips, a little clutter; in the world of `realism` (the lab unless told), with the
+    instrument file `instrument` on the table (None: the shipped one)."""
     rng = np.random.default_rng([seed, index, SCENARIO_STREAM])
     grips = random_grips(rng, GRIP_LIMITS)
     return with_overrides(
         default_scenario(realism), name=f"demo-random-{seed}-{index}", seed=int(seed * 1000 + index),
-        instrument__mode="visitor", lighting__preset=PRESETS[int(rng.integers(len(PRESETS)))],
+        instrument__mode="visitor", instrument__file=instrument,
+        lighting__preset=PRESETS[int(rng.integers(len(PRESETS)))],
         robot__profile=PROFILES[index % len(PROFILES)], beaters__in_hands=False,
         beaters__left=grips[Side.LEFT], beaters__right=grips[Side.RIGHT],
         scene__count=int(rng.integers(0, MAX_CLUTTER)))
@@ -53,25 +57,30 @@ def random_scenario(index: int, seed: int, realism: Realism = DEFAULT_REALISM) -
 
 def run_random(n: int, seed: int, song: str | Song | None = None, lang: str = "en",
                progress: Callable[[str], None] | None = None, json_path: Path | str | None = None,
-               visitor_config: Any = None, realism: Realism = DEFAULT_REALISM, resume: bool = False) -> dict[str, Any]:
+               visitor_config: Any = None, realism: Realism = DEFAULT_REALISM, resume: bool = False,
+               instrument: str | None = None) -> dict[str, Any]:
     """n random scenarios; the summary (also written to `json_path` after every scenario, so a long run
     can be watched and is not lost). `resume`: go on from the scenarios `json_path` already holds
-    (bench/resume.py: only if it was made by this same run)."""
+    (bench/resume.py: only if it was made by this same run). `instrument`: a file or shipped name (None:
+    the shipped one)."""
     def tell(done: int, total: int) -> None:
         if progress is not None and done == total:
             progress(f"reach table {done}/{total}")
 
-    the_song = load_song(song)
+    file = instrument_file(instrument) if instrument else None
+    the_instrument = load_instrument(file)
+    the_song = load_song(song, the_instrument)
     key = run_key("demo --random", seed=seed, song=the_song.title, lang=lang, realism=realism,
-                  visitor=repr(visitor_config))
+                  visitor=repr(visitor_config), instrument=the_instrument.geometry_id)
     kept = resumed(json_path, key, "sessions") if resume else None
     sessions: list[dict[str, Any]] = list(kept["sessions"])[:n] if kept else []
     if sessions and progress is not None:
         progress(f"going on after the {len(sessions)} scenarios in {json_path}")
-    knowledge = Knowledge.load(table_progress=tell)
+    knowledge = Knowledge.load(table_progress=tell, instrument=the_instrument, simulated=True,
+                               progress=progress)
     summary = _summarized(sessions, n, seed, the_song.title, lang, realism, key)
     for i in range(len(sessions), n):
-        s = run_session(random_scenario(i, seed, realism), the_song, lang, None, knowledge, visitor_config)
+        s = run_session(random_scenario(i, seed, realism, file), the_song, lang, None, knowledge, visitor_config)
         s.pop("transcript")
         sessions.append(s)
         if progress is not None:

@@ -98,7 +98,8 @@ def moved_trial(index: int, seed: int, knowledge: Knowledge, conditions: Conditi
 
         performer = parts.performer(progress=hear, servo_enabled=servo, config=config)
         ready = performer.prepare()
-        song = song or playable_song(shipped_songs(), index)
+        instrument = parts.detector.instrument
+        song = song or playable_song(shipped_songs(instrument), index, instrument)
         armed[0] = ready
         report = play_at_tempo(performer, song) if ready else None
         caught = [t for t in moved_pauses if pushed_at and t >= pushed_at[0]]
@@ -136,7 +137,8 @@ def summarize(trials: list[dict[str, Any]], seed: int) -> dict[str, Any]:
 
 def run_moved_benchmark(trials: int, seed: int = 0, conditions: Conditions | None = None,
                         progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    knowledge = Knowledge.load()
+    knowledge = Knowledge.load(instrument=(conditions or Conditions()).load_instrument(), simulated=True,
+                               progress=progress)
     done = []
     for i in range(trials):
         t = moved_trial(i, seed, knowledge, conditions)

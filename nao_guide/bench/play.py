@@ -22,6 +22,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,10 @@ from nao_guide.bench.play_detection import measure_detection
 from nao_guide.bench.resume import RESUME_KEY, resumed, run_key
 from nao_guide.bench.scenarios import PRESETS, PROFILES, GripLimits, random_grips
 from nao_guide.core.frames import apply, instrument_pose, planar_yaw
-from nao_guide.core.music.songs import Song, SongLibrary, parse_song
+from nao_guide.core.instrument import Instrument, instrument_file, load_instrument
+from nao_guide.core.music.abc_writer import song_from_notes
+from nao_guide.core.music.song import Tempo
+from nao_guide.core.music.songs import Song, SongLibrary
 from nao_guide.core.nao_model import Side
 from nao_guide.core.player import TooFast, Unplayable, plan_song
 from nao_guide.headless import write_json
@@ -44,9 +48,19 @@ from nao_guide.robot.sim.scoring import score_report, stray_contacts
 from nao_guide.robot.sim.world import Simulation
 
 TEMPO = 120.0
-SCALE = parse_song("X:1\nT:All twelve bars\nM:4/4\nL:1/4\nQ:1/4=120\nK:C\n"
-                   "C D E F | G A B c | d e f g | f e d c | B A G F | E D C2 |]\n", "<scale>")
-"""Every bar once up and once down."""
+
+
+def scale_song(instrument: Instrument) -> Song:
+    """Every bar of `instrument` once up and once down, a beat each (the lowest one two at the end)."""
+    midis = [b.midi for b in instrument.bars]
+    run = midis + midis[-2::-1]
+    notes = [(Fraction(k), Fraction(2 if k == len(run) - 1 else 1), (m,)) for k, m in enumerate(run)]
+    return song_from_notes(f"All {len(midis)} bars", notes, instrument, unit=Fraction(1, 4),
+                           tempo=Tempo(TEMPO))
+
+
+SCALE = scale_song(load_instrument())
+"""Every bar of the shipped instrument once up and once down."""
 GRIP_BINS_MM = (5.0, 10.0, 15.0, 20.0, 25.0)
 TRIAL_STREAM = 0xBE7C
 """Mixed into the seed so that the trials' draws are their own."""
@@ -86,6 +100,11 @@ class Conditions:
     """Also play each trial with the thesis' servo (a fourth session per trial)."""
     realism: Realism = DEFAULT_REALISM
     """The world the trials start from: "lab", "ideal" or "twin" (robot/sim/realism.py)."""
+    instrument: str | None = None
+    """The instrument on the table and played: a file or a shipped one's name (None: the shipped one)."""
+
+    def load_instrument(self) -> Instrument:
+        return load_instrument(self.instrument)
 
 
 @dataclass
@@ -119,13 +138,14 @@ def trial_scenario(index: int, seed: int, conditions: Conditions = Conditions())
         instrument__x=x, instrument__y=float(rng.uniform(-m, m) * ACCEPTED.y_tolerance),
         instrument__yaw_deg=float(rng.uniform(-m, m) * math.degrees(ACCEPTED.yaw_tolerance)),
         instrument__height=float(rng.uniform(-c.height_mm, c.height_mm)) / 1000.0,
+        instrument__file=instrument_file(c.instrument) if c.instrument else None,
     )
     return scenario, along
 
 
-def shipped_songs() -> list[Song]:
-    """The songs that come with nao-guide, in the library's order."""
-    library = SongLibrary()
+def shipped_songs(instrument: Instrument | None = None) -> list[Song]:
+    """The songs that come with nao-guide that `instrument` has every note of, in the library's order."""
+    library = SongLibrary(instrument=instrument)
     return [e.song for e in library.entries() if e.song is not None and e.origin == "shipped"]
 
 
@@ -211,8 +231,10 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
     Each trial plays `pieces` (default: the scale and a shipped song, a different one each trial);
     `after_trial(done)` is called after each one (to keep a long run's figures so far). `done`: trials 0,
     1, ... already played by an earlier run of the same benchmark (--resume); the next one follows them."""
-    knowledge = Knowledge.load()
-    songs = shipped_songs()
+    instrument = conditions.load_instrument()
+    knowledge = Knowledge.load(instrument=instrument, simulated=True, progress=progress)
+    songs = shipped_songs(instrument)
+    scale = scale_song(instrument)
     out: list[Trial] = list(done)
     i = len(out) - 1
     while True:
@@ -220,8 +242,8 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
         if (trials is not None and i >= trials) or (trials is None and sum(t.servo["notes"] for t in out) >= notes):
             break
         scenario, along = trial_scenario(i, seed, conditions)
-        song = playable_song(songs, i) if pieces is None else pieces[-1]
-        played = [SCALE, song] if pieces is None else list(pieces)
+        song = playable_song(songs, i, instrument) if pieces is None else pieces[-1]
+        played = [scale, song] if pieces is None else list(pieces)
         t0 = time.perf_counter()
         trial = Trial(i, scenario.robot.profile, scenario.lighting.preset, along, song.title)
         score, reports, performer = _session(scenario, played, True, knowledge)
@@ -246,16 +268,17 @@ def run_trials(trials: int | None, seed: int, conditions: Conditions, progress: 
     return out
 
 
-def playable_song(songs: list[Song], i: int) -> Song:
-    """The i-th song, or the next after it that the arms can play at TEMPO."""
+def playable_song(songs: list[Song], i: int, instrument: Instrument | None = None) -> Song:
+    """The i-th song, or the next after it that the arms can play at TEMPO on `instrument`."""
+    instrument = instrument or load_instrument()
     for k in range(len(songs)):
         song = songs[(i + k) % len(songs)]
         try:
-            plan_song(song, tempo=TEMPO)
+            plan_song(song, instrument, tempo=TEMPO)
         except (TooFast, Unplayable):
             continue
         return song
-    return SCALE
+    return scale_song(instrument)
 
 
 # --- the whole benchmark --------------------------------------------------------------------------------

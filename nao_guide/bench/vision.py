@@ -22,9 +22,10 @@ import cv2
 import numpy as np
 
 from nao_guide.core.frames import instrument_pose, planar_yaw, rot_z
+from nao_guide.core.instrument import Instrument
 from nao_guide.core.placement import ACCEPTED
 from nao_guide.core.vision.detector import PIPELINES, Detection, InstrumentDetector, PipelineConfig
-from nao_guide.core.vision.keyframes import KeyFrameSet
+from nao_guide.core.vision.keyframes import KeyFrameSet, instrument_problem
 from nao_guide.core.vision.tracking import InstrumentTracker
 from nao_guide.robot.base import CameraImage
 from nao_guide.robot.sim.robot import SimRobot
@@ -244,6 +245,10 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
     say = progress or (lambda _m: None)
     c = conditions or Conditions()
     base = base or default_scenario()
+    instrument = base.instrument.load_instrument()
+    wrong = instrument_problem(kset, instrument)
+    if wrong is not None:
+        raise wrong.exception()
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)  # the figures are for one core
     try:
@@ -251,8 +256,9 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
         thesis = PIPELINES["thesis"]
         one = kset.only(SINGLE_KEYFRAME)
         detectors: dict[str, InstrumentDetector] = {
-            "primary": _detector(kset, primary), "single_keyframe": _detector(one, primary),
-            "baseline": _detector(kset, thesis), "baseline_single_keyframe": _detector(one, thesis),
+            "primary": _detector(kset, primary, instrument), "single_keyframe": _detector(one, primary, instrument),
+            "baseline": _detector(kset, thesis, instrument),
+            "baseline_single_keyframe": _detector(one, thesis, instrument),
         }
         rec = _run(detectors, trials, seed, c, base, say, save_failures)
         drop = _drop_off(detectors["primary"], drop_off_trials, seed, c, base, say) if drop_off_trials else None
@@ -350,8 +356,8 @@ def _truth(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
     return sim.true_instrument_pose(), sim.true_camera_pose()
 
 
-def _detector(kset: KeyFrameSet, config: PipelineConfig) -> InstrumentDetector:
-    return InstrumentDetector.from_set(kset, config=config)
+def _detector(kset: KeyFrameSet, config: PipelineConfig, instrument: Instrument) -> InstrumentDetector:
+    return InstrumentDetector.from_set(kset, config=config, instrument=instrument)
 
 
 def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Conditions, base: Scenario,

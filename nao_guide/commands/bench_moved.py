@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from nao_guide.commands.common import print_json, progress_to_stderr
+from nao_guide.commands.common import add_instrument_argument, chosen_instrument, print_json, progress_to_stderr
 from nao_guide.robot.sim.realism import DEFAULT_REALISM, REALISMS
 
 if TYPE_CHECKING:
@@ -22,7 +22,8 @@ def _cmd_bench_moved(args: argparse.Namespace) -> int:
     if args.trials < 1:
         print("nao-guide bench moved: --trials must be at least 1", file=sys.stderr)
         return 2
-    result = run_moved_benchmark(args.trials, args.seed, Conditions(realism=args.realism), progress_to_stderr)
+    conditions = Conditions(realism=args.realism, instrument=chosen_instrument(args))
+    result = run_moved_benchmark(args.trials, args.seed, conditions, progress_to_stderr)
     print_json(result, args.json)
     return 0
 
@@ -34,5 +35,6 @@ def register_bench(bench: Subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--realism", choices=REALISMS, default=DEFAULT_REALISM,
                    help="the world of the trials (default: the lab)")
+    add_instrument_argument(p)
     p.add_argument("--json", metavar="FILE", help="also write the JSON here")
     p.set_defaults(handler=_cmd_bench_moved)

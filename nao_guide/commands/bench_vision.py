@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nao_guide.commands.common import print_json, progress_to_stderr
+from nao_guide.commands.common import add_instrument_argument, print_json, progress_to_stderr
 
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
@@ -17,9 +17,9 @@ DEFAULT_TRIALS = 300
 
 def _cmd_bench_vision(args: argparse.Namespace) -> int:
     from nao_guide.bench.vision import Conditions, run_vision_benchmark
+    from nao_guide.commands.common import scenario_from_args
     from nao_guide.core.vision.detector import PIPELINES
-    from nao_guide.core.vision.keyframes import load_keyframe_set
-    from nao_guide.robot.sim.scenario import default_scenario, load_scenario
+    from nao_guide.core.vision.keyframes import default_set_name, load_keyframe_set
 
     if args.trials < 1:
         print("nao-guide bench vision: --trials must be at least 1", file=sys.stderr)
@@ -28,8 +28,9 @@ def _cmd_bench_vision(args: argparse.Namespace) -> int:
         print(f"nao-guide bench vision: unknown pipeline {args.pipeline!r}; use one of {', '.join(PIPELINES)}",
               file=sys.stderr)
         return 2
-    kset = load_keyframe_set(args.keyframes)
-    base = load_scenario(args.scenario) if args.scenario else default_scenario()
+    base = scenario_from_args(args)
+    instrument = base.instrument.load_instrument()
+    kset = load_keyframe_set(args.keyframes or default_set_name(instrument), instrument)
     conditions = Conditions(track_frames=args.track_frames)
     result = run_vision_benchmark(kset, args.trials, args.seed, args.pipeline, conditions, base,
                                   progress_to_stderr,
@@ -45,7 +46,9 @@ def register_bench(bench: Subparsers) -> None:
                          "ours beside the thesis' pipeline")
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"placements to try (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--keyframes", default="default", metavar="SET", help="key-frame set (default: the shipped one)")
+    p.add_argument("--keyframes", metavar="SET", help="key-frame set (default: the shipped one for the shipped "
+                   "instrument, else the one named after the instrument's file)")
+    add_instrument_argument(p)
     p.add_argument("--pipeline", default="ours", choices=tuple(PIPELINES),
                    help="the pipeline measured (the thesis' baseline is always measured beside it)")
     p.add_argument("--track-frames", type=int, default=3, help="frames tracked after each detection (default 3)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -12,20 +13,54 @@ from nao_guide.core.atomic import write_text_atomic
 if TYPE_CHECKING:
     from typing import TypeAlias
 
+    from nao_guide.core.instrument import Instrument
     from nao_guide.robot.sim.scenario import Scenario
 
     Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
     """The type of `parser.add_subparsers()` (argparse keeps the class private)."""
 
 
+INSTRUMENT_ENV = "NAO_GUIDE_INSTRUMENT"
+"""The instrument every command uses when --instrument is not given (a museum sets it once)."""
+
+
+def add_instrument_argument(parser: argparse.ArgumentParser) -> None:
+    """--instrument FILE|NAME: the metallophone the robot plays, and in the simulation the one on its table."""
+    parser.add_argument("--instrument", metavar="FILE", default=None,
+                        help=f"the metallophone: an instrument file (TOML) or a shipped one's name (`nao-guide "
+                             f"instrument list`); default: ${INSTRUMENT_ENV} if set, else the scenario's, else "
+                             "the shipped twelve-bar one")
+
+
+def chosen_instrument(args: argparse.Namespace) -> str | None:
+    """--instrument, else $NAO_GUIDE_INSTRUMENT, else None (the scenario's, or the shipped one)."""
+    return getattr(args, "instrument", None) or os.environ.get(INSTRUMENT_ENV) or None
+
+
+def instrument_from_args(args: argparse.Namespace, scenario: Scenario | None = None) -> Instrument:
+    """The instrument chosen (`chosen_instrument`), else the one `scenario`'s table has, else the shipped one.
+    Pass the scenario from `scenario_from_args`: it already has the chosen instrument on its table."""
+    from nao_guide.core.instrument import load_instrument
+
+    chosen = chosen_instrument(args)
+    if chosen:
+        return load_instrument(chosen)
+    return scenario.instrument.load_instrument() if scenario is not None else load_instrument()
+
+
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """The scenario named by --scenario (default: the built-in one), with --lighting applied if given."""
+    """The scenario named by --scenario (default: the built-in one), with --lighting applied if given, and
+    the chosen instrument (`chosen_instrument`) on its table."""
+    from nao_guide.core.instrument import instrument_file
     from nao_guide.robot.sim.scenario import default_scenario, load_scenario, with_overrides
 
     scenario = load_scenario(args.scenario) if getattr(args, "scenario", None) else default_scenario()
     lighting = getattr(args, "lighting", None)
     if lighting:
         scenario = with_overrides(scenario, lighting__preset=lighting)
+    chosen = chosen_instrument(args)
+    if chosen:
+        scenario = with_overrides(scenario, instrument__file=instrument_file(chosen))
     return scenario
 
 

@@ -16,6 +16,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
+from nao_guide.commands.common import add_instrument_argument
 from nao_guide.robot.sim.realism import DEFAULT_REALISM, REALISMS
 
 if TYPE_CHECKING:
@@ -23,7 +24,7 @@ if TYPE_CHECKING:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from nao_guide.commands.common import progress_to_stderr, scenario_from_args
+    from nao_guide.commands.common import chosen_instrument, progress_to_stderr, scenario_from_args
     from nao_guide.headless import DEMO_SONG, run_headless
 
     if args.random is not None:
@@ -40,7 +41,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             with sole_writer(args.json):
                 summary = run_random(args.random, args.seed, args.song or DEMO_SONG, args.lang,
                                      progress=progress_to_stderr, json_path=args.json,
-                                     realism=args.realism, resume=args.resume)
+                                     realism=args.realism, resume=args.resume,
+                                     instrument=chosen_instrument(args))
         except CannotResume as exc:
             print(f"nao-guide demo: {exc}", file=sys.stderr)
             return 2
@@ -48,7 +50,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         print(json.dumps(brief, indent=2))
         ok = summary["placed_in_every_one"] and summary["songs_right"] == summary["scenarios"]
         return 0 if ok else 1
-    scenario = scenario_from_args(args) if args.scenario else None
+    scenario = scenario_from_args(args) if args.scenario or chosen_instrument(args) else None
     return run_headless(scenario, args.song or DEMO_SONG, args.lang, sys.stdout, args.json)
 
 
@@ -57,6 +59,7 @@ def register(sub: Subparsers) -> None:
                        "and hands over the beaters as the robot asks, then it plays")
     p.add_argument("--scenario", metavar="FILE", help="simulation scenario (TOML), see scenarios/; the visitor "
                    "brings the instrument (its drop-off is seeded by the scenario)")
+    add_instrument_argument(p)
     p.add_argument("--song", metavar="SONG", help="a song's name or title from `nao-guide songs list`, or a .abc "
                    "file (default: hot_cross_buns, short)")
     p.add_argument("--lang", choices=("en", "nl"), default="en", help="the robot's language (default en)")

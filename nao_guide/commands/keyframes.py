@@ -23,10 +23,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from nao_guide.commands.common import add_robot_argument, scenario_from_args
+from nao_guide.commands.common import add_instrument_argument, add_robot_argument, scenario_from_args
 
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
+    from nao_guide.core.instrument import Instrument
     from nao_guide.core.vision.calibration import Calibration
     from nao_guide.robot.base import Robot
 
@@ -74,34 +75,36 @@ def capture_images(robot: Robot, folder: Path, lighting: Sequence[str],
 
 
 def _cmd_capture(args: argparse.Namespace) -> int:
-    from nao_guide.commands.common import robot_url_from_args
+    from nao_guide.commands.common import instrument_from_args, robot_url_from_args
     from nao_guide.core.vision.keyframes import is_shipped
     from nao_guide.robot.connect import is_simulation
     from nao_guide.robot.sim.keyframe_capture import THESIS_LIGHTING, capture_simulated_set
     from nao_guide.robot.sim.scenario import LIGHT_PRESETS
 
     url = robot_url_from_args(args)
+    scenario = scenario_from_args(args) if is_simulation(url) else None
+    instrument = instrument_from_args(args, scenario)
     lighting = [x.strip() for x in args.lights.split(",") if x.strip()] if args.lights else list(THESIS_LIGHTING)
-    if not args.set or Path(args.set).name != args.set:
+    name = args.set or instrument.key
+    if Path(name).name != name:
         return _err("--set takes a name (letters, digits, - and _), e.g. --set my_room; use --dir for the folder")
-    folder = Path(args.dir) / args.set
+    folder = Path(args.dir) / name
     if is_shipped(folder):
         return _err(f"{folder} is the set shipped with nao-guide, which is never changed: choose another --dir")
-    if not is_simulation(url):
-        return _capture_from_robot(url, folder, lighting)
+    if scenario is None:
+        return _capture_from_robot(url, folder, lighting, instrument)
     unknown = [x for x in lighting if x not in LIGHT_PRESETS]
     if unknown:
         return _err(f"unknown lighting {', '.join(unknown)}: use presets from {', '.join(LIGHT_PRESETS)}")
     print(f"simulation: {len(lighting)} key-frames of the instrument in the middle of the accepted region, "
           f"annotated from the scene's geometry", file=sys.stderr)
-    kset = capture_simulated_set(folder, scenario_from_args(args), lighting,
-                                 progress=lambda m: print(m, file=sys.stderr))
+    kset = capture_simulated_set(folder, scenario, lighting, progress=lambda m: print(m, file=sys.stderr))
     print(f"wrote {len(kset)} key-frames to {kset.folder} ({kset.index_path.name}); "
           f"check them with `nao-guide keyframes check {kset.folder}`")
     return 0
 
 
-def _capture_from_robot(url: str | None, folder: Path, lighting: list[str]) -> int:
+def _capture_from_robot(url: str | None, folder: Path, lighting: list[str], instrument: Instrument) -> int:
     """A real robot: one picture per light the person sets up; they mark the corners afterwards."""
     from nao_guide.robot.connect import robot_session
 
@@ -110,7 +113,8 @@ def _capture_from_robot(url: str | None, folder: Path, lighting: list[str]) -> i
             robot, f"Put the instrument where I play, set up the light '{name}', then touch my head."),
             lambda m: print(m, file=sys.stderr))
     print(f"saved {len(paths)} pictures in {folder}. Now mark the four corners of each, e.g.\n"
-          f"  nao-guide keyframes annotate {paths[0]} --set {folder} --lighting {lighting[0]} --calibration FILE.yaml\n"
+          f"  nao-guide keyframes annotate {paths[0]} --set {folder} --lighting {lighting[0]} --calibration FILE.yaml "
+          f"--instrument {instrument.source}\n"
           f"and then run `nao-guide keyframes check {folder}`")
     return 0
 
@@ -141,6 +145,7 @@ def _calibration_for(args: argparse.Namespace, folder: Path) -> Calibration:
 def _cmd_annotate(args: argparse.Namespace) -> int:
     import cv2
 
+    from nao_guide.commands.common import instrument_from_args
     from nao_guide.core.vision.keyframes import KeyFrame, is_shipped, new_keyframe_set, save_keyframe_set, upsert
     from nao_guide.core.vision.plane import convex_quadrilateral_problem
 
@@ -173,7 +178,7 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     if problem:
         return _err(f"{image_path.name}: {problem}")
     lighting = args.lighting or image_path.stem
-    kset = new_keyframe_set(folder, calibration)
+    kset = new_keyframe_set(folder, calibration, instrument_from_args(args))
     target = folder / image_path.name
     if image_path.resolve() != target.resolve():
         folder.mkdir(parents=True, exist_ok=True)
@@ -185,11 +190,12 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from nao_guide.commands.common import instrument_from_args
     from nao_guide.core.vision.calibration import load_calibration
     from nao_guide.core.vision.keyframes import check_keyframe_set
 
     calibration = load_calibration(args.calibration) if args.calibration else None
-    problems = check_keyframe_set(args.set, calibration)
+    problems = check_keyframe_set(args.set, calibration, instrument_from_args(args))
     errors = [p for p in problems if p.severity == "error"]
     for p in problems:
         print(p, file=sys.stderr if p.severity == "error" else sys.stdout)
@@ -210,7 +216,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
             try:
                 kset = load_keyframe_set(index.parent)
                 lights = ", ".join(f.lighting for f in kset.frames)
-                print(f"{kset.name:16s} {label:8s} {len(kset):3d} key-frames  {index.parent}  ({lights})")
+                print(f"{kset.name:16s} {label:8s} {len(kset):3d} key-frames of {kset.instrument_name or '?'}  "
+                      f"{index.parent}  ({lights})")
             except ValueError as exc:
                 print(f"{index.parent.name:16s} {label:8s}   ! {exc}")
     if not found:
@@ -226,12 +233,14 @@ def register(sub: Subparsers) -> None:
 
     cap = kf_sub.add_parser("capture", help="take a key-frame set (in the simulation: every lighting preset, "
                             "annotated from the scene's geometry)")
-    cap.add_argument("--set", required=True, metavar="NAME", help="name of the set (a folder under --dir)")
+    cap.add_argument("--set", metavar="NAME", help="name of the set (a folder under --dir; default: the "
+                     "instrument's file name, the set `play --instrument` looks for)")
     cap.add_argument("--dir", default=str(DEFAULT_DIR), help=f"where sets are written (default {DEFAULT_DIR}/)")
     cap.add_argument("--lighting", dest="lights", metavar="A,B,...",
                      help="lighting presets, comma-separated (default: the thesis' ten); "
                      f"known: {', '.join(LIGHT_PRESETS)}")
     cap.add_argument("--scenario", metavar="FILE")
+    add_instrument_argument(cap)
     add_robot_argument(cap, "the embedded simulation, where key-frames are annotated from the scene's geometry")
     cap.set_defaults(handler=_cmd_capture)
 
@@ -244,11 +253,13 @@ def register(sub: Subparsers) -> None:
     ann.add_argument("--calibration", metavar="FILE.yaml", help="for a new set: the camera's calibration")
     ann.add_argument("--robot-version", choices=("v5", "v6"), default="v6",
                      help="for a new set without --calibration: the thesis' intrinsics of this NAO (default v6)")
+    add_instrument_argument(ann)
     ann.set_defaults(handler=_cmd_annotate)
 
     chk = kf_sub.add_parser("check", help="validate a set: files, sizes, corners, calibration")
     chk.add_argument("set", metavar="SET", help="a set's folder or name")
     chk.add_argument("--calibration", metavar="FILE.yaml", help="the robot's calibration the set must match")
+    add_instrument_argument(chk)
     chk.set_defaults(handler=_cmd_check)
 
     lst = kf_sub.add_parser("list", help="the key-frame sets that can be used")

@@ -10,7 +10,14 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from nao_guide.commands.common import add_robot_argument, print_json, progress_to_stderr, robot_url_from_args
+from nao_guide.commands.common import (
+    add_instrument_argument,
+    add_robot_argument,
+    chosen_instrument,
+    print_json,
+    progress_to_stderr,
+    robot_url_from_args,
+)
 from nao_guide.core.atomic import write_text_atomic
 from nao_guide.robot.sim.realism import DEFAULT_REALISM, REALISMS
 
@@ -45,25 +52,27 @@ def _progress(out: Any) -> Any:
 
 def _cmd_play(args: argparse.Namespace) -> int:
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
-    from nao_guide.commands.common import scenario_from_args
+    from nao_guide.commands.common import instrument_from_args, scenario_from_args
     from nao_guide.core.music.library import SongLibrary
     from nao_guide.core.music.song import MAX_BPM, MIN_BPM
     from nao_guide.core.vision.calibration import load_calibration
     from nao_guide.robot.connect import is_simulation
 
-    song = SongLibrary().load(args.song)
+    url = robot_url_from_args(args)
+    simulated = is_simulation(url)
+    scenario = scenario_from_args(args) if simulated else None
+    instrument = instrument_from_args(args, scenario)
+    song = SongLibrary(instrument=instrument).load(args.song)
     if args.tempo is not None and not MIN_BPM <= args.tempo <= MAX_BPM:
         print(f"nao-guide play: --tempo {args.tempo:g} is not a tempo the robot plays -- give {MIN_BPM:g} to "
               f"{MAX_BPM:g} beats a minute, or leave it out for the song's own ({song.tempo.bpm:g})", file=sys.stderr)
         return 2
-    url = robot_url_from_args(args)
-    simulated = is_simulation(url)
-    scenario = scenario_from_args(args) if simulated else None
     if args.wav and not simulated:
         print("nao-guide play: --wav needs the simulation (a real NAO's sound is not recorded yet)", file=sys.stderr)
         return 2
     knowledge = Knowledge.load(args.keyframes, table_progress=lambda done, total: print(
-        f"reach table {done}/{total}", file=sys.stderr) if done == total else None)
+        f"reach table {done}/{total}", file=sys.stderr) if done == total else None, instrument=instrument,
+        simulated=simulated, progress=progress_to_stderr)
     calibration = load_calibration(args.calibration) if args.calibration else None
     print(f"{song.describe()}", flush=True)
     with assemble(SessionSpec(url, scenario, calibration), knowledge) as parts:
@@ -143,8 +152,6 @@ def _write_wav(path: Path, sim: Any) -> None:
 
 
 def register(sub: Subparsers) -> None:
-    from nao_guide.core.vision.keyframes import DEFAULT_SET
-
     p = sub.add_parser("play", help="find the instrument, check the aim with the camera, play a song")
     p.add_argument("song", metavar="SONG", help="a song's title or name from `nao-guide songs list`, or a .abc file")
     add_robot_argument(p)
@@ -154,7 +161,9 @@ def register(sub: Subparsers) -> None:
                    help="play with the arm model as it is, without checking the aim with the camera")
     p.add_argument("--wav", metavar="FILE", help="simulation: write what was played as a WAV file")
     p.add_argument("--json", metavar="FILE", help="write a summary as JSON")
-    p.add_argument("--keyframes", default=DEFAULT_SET, metavar="SET", help="key-frame set to find the instrument by")
+    add_instrument_argument(p)
+    p.add_argument("--keyframes", metavar="SET", help="key-frame set to find the instrument by (default: the "
+                   "shipped one for the shipped instrument, else the set named after the instrument's file)")
     p.add_argument("--calibration", metavar="FILE", help="camera calibration (OpenCV YAML); default: the "
                    "simulated camera, or the key-frame set's for a real NAO")
     p.set_defaults(handler=_cmd_play)
@@ -169,7 +178,7 @@ def _cmd_bench_play(args: argparse.Namespace) -> int:
         return 2
     profiles = tuple(args.profile) if args.profile else Conditions().profiles
     conditions = Conditions(profiles=profiles, max_grip_mm=args.max_grip, thesis_servo=not args.no_thesis_servo,
-                            realism=args.realism)
+                            realism=args.realism, instrument=chosen_instrument(args))
     from nao_guide.bench.play import TRIAL_RECORDS
     from nao_guide.bench.resume import RESUME_KEY, CannotResume, sole_writer
 
@@ -207,6 +216,7 @@ def register_bench(bench: Subparsers) -> None:
                    help="the world of the trials: lab (every effect a real NAO has; the default),"
                    " ideal (every effect off) or twin (the world the robot's own "
                    "models describe, for testing one algorithm)")
+    add_instrument_argument(p)
     p.add_argument("--detection-frames", type=int, default=60,
                    help="frames for the beater-head detection figures (0: skip)")
     p.add_argument("--json", metavar="FILE", help="also write the JSON here (after every trial, so a long run "

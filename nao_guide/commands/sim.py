@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nao_guide.commands.common import print_json, scenario_from_args
+from nao_guide.commands.common import add_instrument_argument, print_json, scenario_from_args
 
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
@@ -82,11 +82,13 @@ def register(sub: Subparsers) -> None:
     sim_sub = sim.add_subparsers(dest="sim_command", required=True)
     tour = sim_sub.add_parser("tour", help="TEST HELPER: look, strike every bar with ground truth, record it")
     tour.add_argument("--scenario", metavar="FILE")
+    add_instrument_argument(tour)
     tour.add_argument("-o", "--output", default="nao-guide-output", help="folder for the image and sound")
     tour.set_defaults(handler=_cmd_tour)
 
     snap = sim_sub.add_parser("snapshot", help="save the bottom camera's image")
     snap.add_argument("--scenario", metavar="FILE")
+    add_instrument_argument(snap)
     snap.add_argument("--lighting", choices=LIGHT_PRESETS, help="override the scenario's lighting preset")
     snap.add_argument("--view", choices=("camera", "room"), default="camera",
                       help="the robot's bottom camera (default) or an onlooker's view for people")
@@ -95,6 +97,7 @@ def register(sub: Subparsers) -> None:
 
     strike = sim_sub.add_parser("strike", help="TEST HELPER: strike one bar using ground truth, print hits")
     strike.add_argument("--scenario", metavar="FILE")
+    add_instrument_argument(strike)
     strike.add_argument("--bar", required=True, help="note of the bar, e.g. E5")
     strike.add_argument("--arm", choices=("left", "right"), required=True)
     strike.add_argument("-o", "--output", metavar="FILE.wav", help="write the sound of the strike")
@@ -102,6 +105,7 @@ def register(sub: Subparsers) -> None:
 
     bench = sim_sub.add_parser("bench", help="render time per frame and physics real-time factor (JSON)")
     bench.add_argument("--scenario", metavar="FILE")
+    add_instrument_argument(bench)
     bench.add_argument("--frames", type=int, default=60)
     bench.add_argument("--seconds", type=float, default=10.0, help="simulated seconds of physics")
     bench.add_argument("--json", metavar="FILE", help="also write the JSON here")

@@ -9,6 +9,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from nao_guide.commands.common import add_instrument_argument
+
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
     from nao_guide.core.instrument import Instrument
@@ -21,9 +23,9 @@ HIT_SPEED = 1.0
 
 
 def _instrument(args: argparse.Namespace) -> Instrument:
-    from nao_guide.core.instrument import load_instrument
+    from nao_guide.commands.common import instrument_from_args
 
-    return load_instrument(args.instrument) if getattr(args, "instrument", None) else load_instrument()
+    return instrument_from_args(args)
 
 
 def _library(args: argparse.Namespace) -> SongLibrary:
@@ -232,7 +234,7 @@ def register(sub: Subparsers) -> None:
             p.add_argument("song", metavar="SONG", help="a song's name or title (see `songs list`), or a .abc file")
         if tempo:
             p.add_argument("--tempo", type=_tempo, metavar="BPM", help="beats a minute (default: the song's Q:)")
-        p.add_argument("--instrument", metavar="FILE", help="instrument description (TOML; default: the shipped one)")
+        add_instrument_argument(p)
         p.set_defaults(handler=handler)
         return p
 

@@ -1,13 +1,19 @@
 """The metallophone as data: bars, notes, geometry, key-points, read from a small TOML file.
 
-Another metallophone is described by another file, not by code changes.
+Another metallophone is described by another file, not by code changes. Instruments are named by a file's
+path or by the name of one shipped with the package (`metallophone`, the thesis' twelve bars, is the default;
+`shipped_instruments()` lists the others). Everything that perceives, plans or plays takes the one chosen, and
+what was made for one instrument (a key-frame set, a reach table) records its `geometry_id` so it is never
+used for another.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import re
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
 
@@ -21,13 +27,20 @@ from nao_guide.core.tomlfile import (
     get_vector,
 )
 
-DEFAULT_INSTRUMENT = "metallophone.toml"
+DEFAULT_INSTRUMENT = "metallophone"
+"""The shipped instrument used when none is chosen: the thesis' twelve bars, C5 to G6."""
+SHIPPED_FOLDER = "instruments"
+"""Inside the package's data: one TOML file per shipped instrument, named by its stem."""
+SUFFIX = ".toml"
+MAX_BARS = 16
+"""One row of bars; more would not fit between NAO's arms at any pitch a beater head can strike."""
 _NOTE_RE = re.compile(r"^([A-G])(#|b)?(-?\d)$")
 _SEMITONES = {"C": 0, "D": 2, "E": 4, "F": 5, "G": 7, "A": 9, "B": 11}
 _TOP_KEYS = ("name", "bar_pitch", "bar_width", "bar_thickness", "bar_give", "hover_height",
              "partials", "partial_levels", "decay_seconds", "frame", "keypoints", "bar")
 _BAR_KEYS = ("note", "length", "colour", "width")
 _FRAME_KEYS = ("height", "margin_x", "margin_y", "rail_width", "colour")
+_KEYPOINT_KEYS = ("bars", "corners")
 
 
 def note_to_midi(note: str) -> int:
@@ -134,18 +147,64 @@ class Instrument:
         """Half the frame's depth along y."""
         return max(b.length for b in self.bars) / 2 + self.frame.margin_y
 
+    @property
+    def key(self) -> str:
+        """The short name people type (`--instrument KEY`): the file's stem."""
+        return self.source.stem
 
-def load_instrument(path: Path | str | None = None) -> Instrument:
-    """Read an instrument file (default: the shipped 12-bar metallophone)."""
-    if path is None:
+    @cached_property
+    def geometry_id(self) -> str:
+        """A hash of what the camera and the arms depend on (bars, frame, colours, key-points; not the name
+        or the sound): a key-frame set or reach table made for one id is wrong for any other."""
+        facts = {
+            "bars": [[b.note, round(b.x, 6), round(b.length, 6), round(b.width, 6), [round(c, 4) for c in b.colour]]
+                     for b in self.bars],
+            "thickness": round(self.thickness, 6),
+            "frame": [round(v, 6) for v in (self.frame.height, self.frame.margin_x, self.frame.margin_y,
+                                            self.frame.rail_width)] + [round(c, 4) for c in self.frame.colour],
+            "corners": np.round(self.corners, 6).tolist(),
+        }
+        return hashlib.sha256(json.dumps(facts, sort_keys=True).encode()).hexdigest()[:16]
+
+    def lacks(self, notes: list[str] | tuple[str, ...]) -> list[str]:
+        """The notes of `notes` this instrument has no bar for, in order, each once."""
+        have = set(self.notes)
+        return list(dict.fromkeys(n for n in notes if n not in have))
+
+
+def shipped_instruments() -> dict[str, Path]:
+    """The instruments shipped with the package, by name (the default first)."""
+    folder = Path(str(resources.files("nao_guide.data") / SHIPPED_FOLDER))
+    names = sorted(p.stem for p in folder.glob(f"*{SUFFIX}"))
+    names.sort(key=lambda n: n != DEFAULT_INSTRUMENT)
+    return {n: folder / f"{n}{SUFFIX}" for n in names}
+
+
+def instrument_file(name_or_path: Path | str) -> Path:
+    """The file an instrument is named by: a path to a TOML file, else a shipped instrument's name."""
+    path = Path(name_or_path).expanduser()
+    if path.is_file():
+        return path
+    shipped = shipped_instruments()
+    if str(name_or_path) in shipped:
+        return shipped[str(name_or_path)]
+    raise FileProblem(path, "no such instrument file or shipped instrument",
+                      fix=f"give the path of an instrument file, or one of: {', '.join(shipped)}")
+
+
+def load_instrument(name_or_path: Path | str | None = None) -> Instrument:
+    """Read an instrument file, or a shipped instrument by name (default: the thesis' 12-bar metallophone)."""
+    if name_or_path is None:
         return _default_instrument()
-    return _load(Path(path))
+    path = instrument_file(name_or_path)
+    if path == shipped_instruments().get(DEFAULT_INSTRUMENT):
+        return _default_instrument()
+    return _load(path)
 
 
 @cache
 def _default_instrument() -> Instrument:
-    with resources.as_file(resources.files("nao_guide.data") / DEFAULT_INSTRUMENT) as p:
-        return _load(p)
+    return _load(shipped_instruments()[DEFAULT_INSTRUMENT])
 
 
 def _load(path: Path) -> Instrument:
@@ -176,8 +235,9 @@ def _load(path: Path) -> Instrument:
     )
 
     raw_bars = top.get("bar", [])
-    if not isinstance(raw_bars, list) or len(raw_bars) < 2:
-        raise doc.problem("bar", "", "needs at least two [[bar]] tables", "list the bars left to right")
+    if not isinstance(raw_bars, list) or not 2 <= len(raw_bars) <= MAX_BARS:
+        raise doc.problem("bar", "", f"needs from 2 to {MAX_BARS} [[bar]] tables (one row of bars)",
+                          "list the bars left to right, one [[bar]] table each")
     bars = []
     centre = (len(raw_bars) - 1) / 2
     for i, node in enumerate(raw_bars):
@@ -198,19 +258,43 @@ def _load(path: Path) -> Instrument:
         raise doc.problem("bar", "note", "bars must rise in pitch from left to right",
                           "list the [[bar]] tables from the lowest note to the highest")
 
+    return Instrument(
+        name=str(top.get("name", path.stem)), bars=tuple(bars), thickness=thickness, give=give,
+        hover_height=hover, partials=partials, partial_levels=levels, decay_seconds=decays,
+        frame=frame, corners=_corners(doc, top, bars), source=path,
+    )
+
+
+def _corners(doc: TomlDoc, top: dict[str, object], bars: list[Bar]) -> np.ndarray:
+    """The four key-points: the outer corners of two reference bars named by `bars = [LEFT, RIGHT]` (the
+    left one's far and near corners on its left side, then the right one's on its right side), or given
+    as `corners = [[x, y], ...]` in that order (far-left, near-left, far-right, near-right)."""
     kp = top.get("keypoints", {})
-    check_keys(doc, "keypoints", kp, ("corners",))
-    corners = kp.get("corners")
+    if not isinstance(kp, dict):
+        raise doc.problem("keypoints", "", "must be a table", "write [keypoints] with bars = [\"E5\", \"E6\"]")
+    check_keys(doc, "keypoints", kp, _KEYPOINT_KEYS)
+    if ("bars" in kp) == ("corners" in kp):
+        raise doc.problem("keypoints", "", "needs either 'bars' or 'corners' (one of them)",
+                          'name the two reference bars, like bars = ["E5", "E6"]')
+    if "bars" in kp:
+        named = kp["bars"]
+        by_note = {b.note: b for b in bars}
+        if not isinstance(named, list) or len(named) != 2 or any(n not in by_note for n in named):
+            raise doc.problem("keypoints", "bars", f"must name two of the bars ({', '.join(by_note)})",
+                              'write bars = ["E5", "E6"]: the left and the right reference bar')
+        left, right = by_note[str(named[0])], by_note[str(named[1])]
+        if left.index >= right.index:
+            raise doc.problem("keypoints", "bars", "the first bar must be left of the second",
+                              "name the lower note first")
+        xl, xr = left.x - left.width / 2, right.x + right.width / 2
+        return np.array([[xl, left.length / 2, 0.0], [xl, -left.length / 2, 0.0],
+                         [xr, right.length / 2, 0.0], [xr, -right.length / 2, 0.0]])
+    corners = kp["corners"]
     if (not isinstance(corners, list) or len(corners) != 4
             or any(not isinstance(c, list) or len(c) != 2 for c in corners)):
         raise doc.problem("keypoints", "corners", "must list four [x, y] points",
                           "give the four outer corners of the two reference bars")
-    corner_array = np.array([[float(x), float(y), 0.0] for x, y in corners])
-    return Instrument(
-        name=str(top.get("name", path.stem)), bars=tuple(bars), thickness=thickness, give=give,
-        hover_height=hover, partials=partials, partial_levels=levels, decay_seconds=decays,
-        frame=frame, corners=corner_array, source=path,
-    )
+    return np.array([[float(x), float(y), 0.0] for x, y in corners])
 
 
 def _colour(doc: TomlDoc, table: str, node: dict[str, object], default: str) -> tuple[float, float, float]:
@@ -220,4 +304,5 @@ def _colour(doc: TomlDoc, table: str, node: dict[str, object], default: str) -> 
         raise doc.problem(table, "colour", str(exc), "write colours as #rrggbb") from exc
 
 
-__all__ = ["Bar", "FileProblem", "Frame", "Instrument", "load_instrument", "midi_to_frequency", "note_to_midi"]
+__all__ = ["Bar", "FileProblem", "Frame", "Instrument", "instrument_file", "load_instrument", "midi_to_frequency",
+           "note_to_midi", "shipped_instruments"]

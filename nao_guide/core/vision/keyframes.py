@@ -7,6 +7,7 @@ was taken in and where it came from; and, once for the set, the camera calibrati
     {
       "format": "nao-guide key-frames 1",
       "instrument": "Twelve-bar diatonic metallophone",
+      "instrument_geometry": "c99fdaadf270ffa7",
       "calibration": {"name": "...", "image_size": [640, 480], "camera_matrix": [[...]],
                       "distortion_coefficients": [k1, k2, p1, p2, k3]},
       "keyframes": [
@@ -14,6 +15,10 @@ was taken in and where it came from; and, once for the set, the camera calibrati
          "corners": [[129.1, 241.4], [58.1, 409.1], [518.6, 259.1], [569.1, 378.8]]}
       ]
     }
+
+A set is of one instrument: `instrument_geometry` is that instrument's `Instrument.geometry_id`, and a set is
+refused for any other (`instrument_problem`). Without `--keyframes`, an instrument's set is the one named
+after its file (`default_set_name`).
 
 Sets are found by path or by name: `./keyframes/NAME`, then the user's data folder
 (`$XDG_DATA_HOME/nao-guide/keyframes/NAME`), then the sets shipped in the package (`default`). Shipped sets
@@ -82,6 +87,8 @@ class KeyFrameSet:
     calibration: Calibration
     frames: list[KeyFrame] = field(default_factory=list)
     instrument_name: str = ""
+    instrument_geometry: str = ""
+    """The `geometry_id` of the instrument the images show ("" in sets made before it was recorded)."""
 
     @property
     def name(self) -> str:
@@ -108,8 +115,11 @@ class KeyFrameSet:
         return len(self.frames)
 
     def to_json(self) -> dict[str, object]:
-        return {"format": FORMAT, "instrument": self.instrument_name, "corner_order": list(CORNER_ORDER),
-                "calibration": self.calibration.to_json(), "keyframes": [f.to_json() for f in self.frames]}
+        node: dict[str, object] = {"format": FORMAT, "instrument": self.instrument_name}
+        if self.instrument_geometry:
+            node["instrument_geometry"] = self.instrument_geometry
+        return node | {"corner_order": list(CORNER_ORDER), "calibration": self.calibration.to_json(),
+                       "keyframes": [f.to_json() for f in self.frames]}
 
     def only(self, *images: str) -> KeyFrameSet:
         """The same set restricted to some images (e.g. one key-frame, as in the thesis' baseline)."""
@@ -139,11 +149,27 @@ def is_shipped(folder: Path) -> bool:
     return True
 
 
+def default_set_name(instrument: Instrument) -> str:
+    """The set used for an instrument when none is named: the shipped one for the shipped instrument, else
+    the set named after the instrument's file (`keyframes capture --instrument FILE` writes it there)."""
+    return DEFAULT_SET if instrument.geometry_id == load_instrument().geometry_id else instrument.key
+
+
+def _candidates(name_or_path: str | Path) -> list[Path]:
+    p = Path(name_or_path)
+    return [p] if (p.is_absolute() or len(p.parts) > 1) else [p, Path("keyframes") / p, user_root() / p,
+                                                               shipped_root() / p]
+
+
+def has_keyframe_set(name_or_path: str | Path) -> bool:
+    """Whether `find_keyframe_set` finds a set by this name or path."""
+    return any((c / INDEX_FILE).is_file() for c in _candidates(name_or_path))
+
+
 def find_keyframe_set(name_or_path: str | Path = DEFAULT_SET) -> Path:
     """The folder of a set given by path or by name (see the module's docstring for the search order)."""
     p = Path(name_or_path)
-    candidates = [p] if (p.is_absolute() or len(p.parts) > 1) else \
-        [p, Path("keyframes") / p, user_root() / p, shipped_root() / p]
+    candidates = _candidates(p)
     for c in candidates:
         if (c / INDEX_FILE).is_file():
             return c
@@ -224,7 +250,8 @@ def _parse(folder: Path) -> tuple[KeyFrameSet | None, list[Problem], str]:
         if frame is not None:
             frames.append(frame)
             seen.add(frame.image)
-    return KeyFrameSet(folder, calibration, frames, str(data.get("instrument", ""))), problems, text
+    return KeyFrameSet(folder, calibration, frames, str(data.get("instrument", "")),
+                       str(data.get("instrument_geometry", ""))), problems, text
 
 
 def _entry(index: Path, text: str, i: int, node: object, seen: set[str]) -> tuple[KeyFrame | None, Problem | None]:
@@ -265,11 +292,32 @@ def _entry(index: Path, text: str, i: int, node: object, seen: set[str]) -> tupl
     return KeyFrame(image, lighting.strip(), c, str(source), T, str(node.get("added", ""))), None
 
 
-def load_keyframe_set(name_or_path: str | Path = DEFAULT_SET) -> KeyFrameSet:
-    """Read a set; the first error raises FileProblem naming the file, the line and the fix."""
+def instrument_problem(kset: KeyFrameSet, instrument: Instrument, text: str = "") -> Problem | None:
+    """Why `kset` cannot be used to find `instrument` (it shows another one), or None. A set that records
+    no geometry is judged by the instrument's name."""
+    if kset.instrument_geometry:
+        same = kset.instrument_geometry == instrument.geometry_id
+    else:
+        same = not kset.instrument_name or kset.instrument_name == instrument.name
+    if same:
+        return None
+    theirs = f"'{kset.instrument_name}'"
+    if kset.instrument_geometry:
+        theirs += f" (geometry {kset.instrument_geometry})"
+    return Problem(kset.index_path, f"this set was taken of {theirs}, not of '{instrument.name}' (geometry "
+                   f"{instrument.geometry_id}, {instrument.source})",
+                   f"capture a set of this instrument with `nao-guide keyframes capture --instrument "
+                   f"{instrument.source} --set {instrument.key}` and use it (--keyframes {instrument.key}), or "
+                   f"choose the instrument this set shows", _line_of(text, '"instrument"'))
+
+
+def load_keyframe_set(name_or_path: str | Path = DEFAULT_SET, instrument: Instrument | None = None) -> KeyFrameSet:
+    """Read a set; the first error raises FileProblem naming the file, the line and the fix. With
+    `instrument`, a set of another instrument is refused."""
     folder = find_keyframe_set(name_or_path)
-    kset, problems, _ = _parse(folder)
-    errors = [p for p in problems if p.severity == "error"]
+    kset, problems, text = _parse(folder)
+    wrong = instrument_problem(kset, instrument, text) if kset is not None and instrument is not None else None
+    errors = [p for p in problems if p.severity == "error"] + ([wrong] if wrong else [])
     if errors:
         raise errors[0].exception()
     assert kset is not None
@@ -298,6 +346,9 @@ def check_keyframe_set(name_or_path: str | Path, calibration: Calibration | None
         return problems
     instrument = instrument or load_instrument()
     index = kset.index_path
+    wrong = instrument_problem(kset, instrument, text)
+    if wrong is not None:
+        return [*problems, wrong]
     cal = kset.calibration
     if calibration is not None:
         why = cal.mismatch(calibration)
@@ -414,13 +465,14 @@ def new_keyframe_set(folder: Path | str, calibration: Calibration, instrument: I
     """An empty set to add key-frames to (an existing one is read and extended)."""
     folder = Path(folder)
     _refuse_shipped(folder)
+    instrument = instrument or load_instrument()
     if (folder / INDEX_FILE).is_file():
-        kset = load_keyframe_set(folder)
+        kset = load_keyframe_set(folder, instrument)
         if kset.calibration.mismatch(calibration):
             raise FileProblem(kset.index_path, f"the set was taken with another calibration ({kset.calibration.name})",
                               fix="use a new set name for this camera")
-        return kset
-    return KeyFrameSet(folder, calibration, [], (instrument or load_instrument()).name)
+        return replace(kset, instrument_geometry=instrument.geometry_id)
+    return KeyFrameSet(folder, calibration, [], instrument.name, instrument.geometry_id)
 
 
 def upsert(kset: KeyFrameSet, frame: KeyFrame) -> None:

@@ -106,7 +106,7 @@ def _key(bgr: np.ndarray, frame: KeyFrame, calibration: Calibration, instrument:
     h.update(np.ascontiguousarray(bgr).tobytes())
     h.update(json.dumps({
         "v": CACHE_VERSION, "corners": np.round(frame.corners, 4).tolist(), "cal": calibration.to_json(),
-        "bars": [[b.x, b.width, b.length] for b in instrument.bars], "kp": instrument.corners.tolist(),
+        "instrument": instrument.geometry_id,
         "pre": preprocessing, "feat": features.key(), "mask": mask_to_bars, "shrink": BAR_MASK_SHRINK_PX,
     }, sort_keys=True).encode())
     return h.hexdigest()[:32]

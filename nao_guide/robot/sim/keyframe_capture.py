@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from nao_guide.core.frames import apply
+from nao_guide.core.instrument import Instrument
 from nao_guide.core.placement import ACCEPTED
 from nao_guide.core.vision.keyframes import (
     KeyFrame,
@@ -24,7 +25,7 @@ from nao_guide.core.vision.keyframes import (
 from nao_guide.robot.base import CameraImage
 from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.robot import SimRobot
-from nao_guide.robot.sim.scenario import Lighting, Scenario, default_scenario, resolve_lighting
+from nao_guide.robot.sim.scenario import Lighting, Scenario, default_scenario, resolve_lighting, with_overrides
 from nao_guide.robot.sim.self_calibration import robot_calibration
 from nao_guide.robot.sim.world import Simulation
 
@@ -80,3 +81,12 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
         return kset
     finally:
         robot.close()
+
+
+def capture_for(instrument: Instrument, folder: Path, progress: Callable[[str], None] | None = None) -> KeyFrameSet:
+    """A key-frame set of `instrument` in the default room, as its simulated owner takes one the first time it
+    is played (`nao-guide keyframes capture --instrument FILE`)."""
+    if progress is not None:
+        progress(f"taking key-frames of the {instrument.name} (once; kept in {folder}) ...")
+    return capture_simulated_set(folder, with_overrides(default_scenario(), instrument__file=instrument.source),
+                                 progress=progress)
