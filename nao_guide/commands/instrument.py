@@ -4,7 +4,8 @@
     nao-guide instrument check my_metallophone.toml
 
 `check` reads an instrument file (a mistake names the line and the fix), then says what the robot would do
-with it: its bars and key-points, whether the arms reach every bar where it should stand, which shipped songs
+with it: its bars, whether its key-points stay in the camera's picture and the arms reach every bar where
+it should stand, which shipped songs
 it has every note of, and which key-frame set it would be found by.
 """
 
@@ -47,6 +48,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from nao_guide.core.music.library import SongLibrary
     from nao_guide.core.tomlfile import FileProblem
     from nao_guide.core.vision.keyframes import default_set_name, instrument_problem, load_keyframe_set
+    from nao_guide.core.vision.view import hidden_keypoints
 
     instrument = load_instrument(args.file)
     print(_describe(instrument))
@@ -54,6 +56,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     left, right = instrument.corners[0, 0], instrument.corners[2, 0]
     print(f"  key-points: outer corners at x = {left * 1000:+.1f} and {right * 1000:+.1f} mm; geometry "
           f"{instrument.geometry_id}")
+    hidden = hidden_keypoints(instrument)
+    print("  in view: " + ("all four key-points, wherever it stands" if not hidden else
+                           f"NOT the {', '.join(hidden)} corner(s) at the edges of where it should stand -- name "
+                           "reference bars nearer the middle, or shorter ones ([keypoints] bars)"))
     print("  measuring the arms' reach ...", file=sys.stderr, flush=True)
     span = arm_span(instrument)
     print(f"  reach: {span.message()}")
@@ -72,7 +78,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     else:
         wrong = instrument_problem(kset, instrument)
         print(f"  key-frames: {kset.folder}" + (f" -- but {wrong.message}" if wrong else f", {len(kset)} of them"))
-    return 0 if span.playable else 1
+    return 0 if span.playable and not hidden else 1
 
 
 def register(sub: Subparsers) -> None:
@@ -81,6 +87,7 @@ def register(sub: Subparsers) -> None:
     lst = p_sub.add_parser("list", help="the shipped instruments")
     lst.set_defaults(handler=_cmd_list)
     chk = p_sub.add_parser("check", help="read an instrument file and say what the robot makes of it: bars, "
-                           "reach, songs, key-frames (exit 1 if the arms cannot reach every bar)")
+                           "key-points in view, reach, songs, key-frames (exit 1 if the arms cannot reach every bar "
+                           "or a key-point can leave the picture)")
     chk.add_argument("file", metavar="FILE", help="an instrument file (TOML) or a shipped one's name")
     chk.set_defaults(handler=_cmd_check)

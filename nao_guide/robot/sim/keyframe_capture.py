@@ -14,6 +14,7 @@ import numpy as np
 from nao_guide.core.frames import apply
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.placement import ACCEPTED
+from nao_guide.core.tomlfile import FileProblem
 from nao_guide.core.vision.keyframes import (
     KeyFrame,
     KeyFrameSet,
@@ -88,5 +89,10 @@ def capture_for(instrument: Instrument, folder: Path, progress: Callable[[str], 
     is played (`nao-guide keyframes capture --instrument FILE`)."""
     if progress is not None:
         progress(f"taking key-frames of the {instrument.name} (once; kept in {folder}) ...")
-    return capture_simulated_set(folder, with_overrides(default_scenario(), instrument__file=instrument.source),
-                                 progress=progress)
+    try:
+        return capture_simulated_set(folder, with_overrides(default_scenario(), instrument__file=instrument.source),
+                                     progress=progress)
+    except ValueError as exc:  # a key-point out of the picture
+        raise FileProblem(instrument.source, f"cannot take key-frames of it: {exc}",
+                          fix="name reference bars nearer the middle ([keypoints] bars); `nao-guide instrument "
+                          "check` says which corners leave the picture") from exc
