@@ -43,7 +43,7 @@ def _variant(tmp_path: Path, name: str, *changes: tuple[str, str]) -> Path:
 
 def test_the_shipped_instruments_are_found_by_name_and_their_shapes_hold():
     shipped = shipped_instruments()
-    assert list(shipped)[0] == "metallophone" and {"pentatonic-8", "fifteen-bar"} <= set(shipped)
+    assert next(iter(shipped)) == "metallophone" and {"pentatonic-8", "fifteen-bar"} <= set(shipped)
     kids, fifteen = load_instrument("pentatonic-8"), load_instrument("fifteen-bar")
     assert kids.notes == ("C5", "D5", "E5", "G5", "A5", "C6", "D6", "E6")
     assert len(fifteen.bars) == 15 and fifteen.notes[0] == "C5" and fifteen.notes[-1] == "C7"

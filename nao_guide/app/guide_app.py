@@ -12,10 +12,11 @@ from textual.binding import BindingType
 from textual.screen import Screen
 
 from nao_guide.app.config import AppConfig, Connector
-from nao_guide.app.connect import Connecting, open_session
+from nao_guide.app.connect import ConnectFailed, Connecting, open_session
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.music.library import SongLibrary
 from nao_guide.core.music.song import Song
+from nao_guide.core.tomlfile import FileProblem
 from nao_guide.screens import keys
 from nao_guide.screens.base import FlowScreen
 from nao_guide.screens.editor import EditorScreen
@@ -160,7 +161,21 @@ class NaoGuideApp(Connecting):
         self.songs_changed()
 
     def on_connect_to(self, message: ConnectTo) -> None:
+        if message.instrument is not None and message.instrument != self.config.instrument:
+            try:
+                self.use_instrument(message.instrument)
+            except FileProblem as exc:
+                self.post_message(ConnectFailed(str(exc)))
+                return
         self.connect(message.url)
+
+    def use_instrument(self, name: str) -> None:
+        """Play another metallophone from now on (chosen on the welcome screen, before connecting): the songs
+        are read against it, and the session is made for it."""
+        instrument = load_instrument(name)
+        self.config.instrument = name
+        self.instrument = instrument
+        self.library = SongLibrary(user=self.config.songs_dir, instrument=instrument)
 
     def on_start_flow(self, _: StartFlow) -> None:
         self.start_flow()

@@ -39,6 +39,8 @@ class HostConfig(Protocol):
     @property
     def robot_url(self) -> str | None: ...
     @property
+    def instrument(self) -> str | None: ...
+    @property
     def simulated(self) -> bool: ...
     @property
     def simulated_visitor(self) -> bool: ...
@@ -116,11 +118,13 @@ class SongSaved(Message):
 
 
 class ConnectTo(Message):
-    """Connect to a robot: `url` a NAO's address, "" the simulation."""
+    """Connect to a robot: `url` a NAO's address, "" the simulation; `instrument` the metallophone chosen (a
+    shipped one's name or a file; None: as configured)."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, instrument: str | None = None) -> None:
         super().__init__()
         self.url = url
+        self.instrument = instrument
 
 
 class StartFlow(Message):

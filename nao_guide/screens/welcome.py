@@ -1,4 +1,5 @@
-"""Welcome: who the robot is, and which robot to use (the simulation or a NAO's address)."""
+"""Welcome: who the robot is, which robot to use (the simulation or a NAO's address) and which metallophone
+it plays (the shipped ones, or the file the command line or $NAO_GUIDE_INSTRUMENT gave)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,9 @@ from textual import on
 from textual.app import ComposeResult
 from textual.binding import BindingType
 from textual.containers import Center, Horizontal, Vertical
-from textual.widgets import Button, Footer, Input, Label, RadioButton, RadioSet, Static
+from textual.widgets import Button, Footer, Input, Label, RadioButton, RadioSet, Select, Static
 
+from nao_guide.core.instrument import DEFAULT_INSTRUMENT, load_instrument, shipped_instruments
 from nao_guide.screens import keys
 from nao_guide.screens.base import FlowScreen
 from nao_guide.screens.host import ConnectTo, OpenEditor, OpenHelp, StartFlow
@@ -29,6 +31,10 @@ class WelcomeScreen(FlowScreen):
                     yield RadioButton(self.w("nao"), value=not config.simulated, id="nao")
                 yield Input(value="" if config.simulated else str(config.robot_url),
                             placeholder="tcp://nao.local:9559", id="address")
+            with Horizontal(id="instrument-choice"):
+                yield Label(self.w("instrument"))
+                yield Select(self._instruments(), value=config.instrument or DEFAULT_INSTRUMENT, allow_blank=False,
+                             id="instrument")
             with Center(), Horizontal(id="welcome-buttons"):
                 yield Button(self.w("start"), id="start", variant="success")
                 yield Button(self.w("editor"), id="editor")
@@ -38,6 +44,14 @@ class WelcomeScreen(FlowScreen):
 
     def on_mount(self) -> None:
         self.query_one("#start", Button).focus()
+
+    def _instruments(self) -> list[tuple[str, str]]:
+        """(name shown, name or file) of the shipped instruments, and of the configured one if it is a file."""
+        options = [(load_instrument(path).name, key) for key, path in shipped_instruments().items()]
+        given = self.host.config.instrument
+        if given and given not in dict((v, k) for k, v in options):
+            options.append((load_instrument(given).name, given))
+        return options
 
     @on(Input.Submitted, "#address")
     def address_given(self) -> None:
@@ -69,7 +83,8 @@ class WelcomeScreen(FlowScreen):
             return
         self.query_one("#start", Button).disabled = True
         self.connect_progress(self.w("connecting", where=address if use_nao else self.w("the_sim")))
-        self.tell_app(ConnectTo(address if use_nao else ""))
+        chosen = self.query_one("#instrument", Select).value
+        self.tell_app(ConnectTo(address if use_nao else "", chosen if isinstance(chosen, str) else None))
 
     def connect_progress(self, text: str) -> None:
         self.query_one("#connect-status", Label).update(text)
