@@ -73,6 +73,32 @@ def test_a_robot_that_cannot_be_reached_is_said_plainly(tmp_path: Path) -> None:
     asyncio.run(run())
 
 
+def test_the_welcome_screen_chooses_the_instrument_before_connecting(tmp_path: Path) -> None:
+    """A museum with the children's metallophone picks it on the welcome screen: the session is opened for it
+    and the songs are read against it (London Bridge needs an F5 it lacks)."""
+    from textual.widgets import Select
+
+    seen: list[str | None] = []
+
+    class Recording(FakeConnector):
+        def __call__(self, config, listener, progress):  # type: ignore[no-untyped-def]
+            seen.append(config.instrument)
+            return super().__call__(config, listener, progress)
+
+    async def run() -> None:
+        app = make_app(tmp_path, Recording())
+        async with app.run_test(size=SIZE) as pilot:
+            app.screen.query_one("#instrument", Select).value = "pentatonic-8"
+            await pilot.pause()
+            await pilot.click("#start")
+            await wait_for(pilot, lambda: app.session is not None)
+            assert seen == ["pentatonic-8"]
+            assert app.instrument.key == "pentatonic-8"
+            assert not app.library.find("london_bridge").ok and app.library.find("hot_cross_buns").ok
+
+    asyncio.run(run())
+
+
 def test_the_whole_flow_placement_grip_play(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     lit: list[int] = []
     light = BarKeys.light
