@@ -132,6 +132,7 @@ def test_songs_with_a_note_the_instrument_lacks_are_marked_with_the_reason():
     bridge = entries["london_bridge"]
     assert not bridge.ok and bridge.problem is not None
     assert "F5" in bridge.problem.plain() and "C5 to E6" in bridge.problem.plain()
+    assert bridge.problem.only_missing_bars  # a song for another instrument, not one written wrong
     assert all(e.ok for e in SongLibrary(instrument=load_instrument("fifteen-bar")).entries()
                if e.origin == "shipped" and SongLibrary().find(e.name).ok)
 
@@ -146,3 +147,43 @@ def test_key_points_that_leave_the_picture_are_named(tmp_path: Path):
     far = load_instrument(_variant(tmp_path, "far", ('bars = ["E5", "E6"]', 'bars = ["C5", "G6"]')))
     assert "near-left" in hidden_keypoints(far)
     assert keypoint_margins(far)[1] < 0 < keypoint_margins(load_instrument())[1]
+
+
+def test_the_instrument_is_chosen_once_for_every_command(monkeypatch: pytest.MonkeyPatch):
+    from nao_guide.cli import build_parser
+    from nao_guide.commands.common import INSTRUMENT_ENV, instrument_from_args, scenario_from_args
+
+    parser = build_parser()
+    for argv in (["play", "x"], ["demo"], ["bench", "play"], ["bench", "vision"], ["bench", "moved"],
+                 ["keyframes", "capture"], ["keyframes", "check", "default"], ["sim", "snapshot", "-o", "x.png"],
+                 ["songs", "list"], []):
+        args = parser.parse_args([*argv, "--instrument", "pentatonic-8"])
+        assert instrument_from_args(args, scenario_from_args(args)).key == "pentatonic-8", argv
+        assert scenario_from_args(args).instrument.load_instrument().key == "pentatonic-8", argv
+    monkeypatch.setenv(INSTRUMENT_ENV, str(WIDE))
+    args = parser.parse_args(["play", "x"])
+    assert scenario_from_args(args).instrument.file == WIDE  # the simulated table has it too
+    assert instrument_from_args(args).name == "Wide twelve-bar metallophone"
+    args = parser.parse_args(["play", "x", "--instrument", "fifteen-bar"])
+    assert instrument_from_args(args).key == "fifteen-bar"  # the command line wins
+
+
+def test_play_refuses_a_key_frame_set_of_another_instrument(capsys: pytest.CaptureFixture[str]):
+    from nao_guide.cli import main
+
+    assert main(["play", "hot_cross_buns", "--instrument", str(WIDE), "--keyframes", "default"]) == 2
+    err = capsys.readouterr().err
+    assert "not of 'Wide twelve-bar metallophone'" in err and "keyframes capture --instrument" in err
+
+
+def test_instrument_list_and_check_say_what_the_robot_makes_of_a_file(tmp_path: Path,
+                                                                      capsys: pytest.CaptureFixture[str]):
+    from nao_guide.cli import main
+
+    assert main(["instrument", "list"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in shipped_instruments())
+    far = _variant(tmp_path, "far", ('bars = ["E5", "E6"]', 'bars = ["C5", "G6"]'))
+    assert main(["instrument", "check", str(far)]) == 1
+    out = capsys.readouterr().out
+    assert "NOT the far-left, near-left" in out and "I reach every bar" in out and "13 of 13" in out

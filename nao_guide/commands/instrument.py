@@ -58,7 +58,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
           f"{instrument.geometry_id}")
     hidden = hidden_keypoints(instrument)
     print("  in view: " + ("all four key-points, wherever it stands" if not hidden else
-                           f"NOT the {', '.join(hidden)} corner(s) at the edges of where it should stand -- name "
+                           f"NOT the {', '.join(hidden)} corner{'s' if len(hidden) > 1 else ''} at the edges of where "
+                           "it should stand -- name "
                            "reference bars nearer the middle, or shorter ones ([keypoints] bars)"))
     print("  measuring the arms' reach ...", file=sys.stderr, flush=True)
     span = arm_span(instrument)

@@ -74,7 +74,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
         for e in group:
             if e.song is None:
                 assert e.problem is not None
-                print(f"  {e.name:<{width}}  cannot be read: {e.problem.plain()} ({e.problem.location()})")
+                what = "not for this instrument" if e.problem.only_missing_bars else "cannot be read"
+                print(f"  {e.name:<{width}}  {what}: {e.problem.plain()} ({e.problem.location()})")
                 continue
             by = f" ({e.composer})" if e.composer else ""
             print(f"  {e.name:<{width}}  {e.title}{by}: {e.song.measure_count} measures, {e.song.meter.text}, "

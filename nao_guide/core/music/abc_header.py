@@ -49,9 +49,9 @@ class HeaderReader:
         self.number = 1
 
     # --- problems -----------------------------------------------------------------------------------
-    def error(self, line: int, column: int | None, message: str, fix: str = "") -> None:
+    def error(self, line: int, column: int | None, message: str, fix: str = "", missing_bar: bool = False) -> None:
         if len(self.errors) < MAX_PROBLEMS:
-            self.errors.append(SongProblem(self.path, message, line, column, fix))
+            self.errors.append(SongProblem(self.path, message, line, column, fix, missing_bar=missing_bar))
 
     def warn(self, line: int, column: int | None, message: str, fix: str = "") -> None:
         self.warnings.append(SongProblem(self.path, message, line, column, fix))

@@ -194,7 +194,7 @@ class _Reader(HeaderReader):
             name = f"{upper}{'#' * alter if alter > 0 else 'b' * -alter}{(natural + self.transpose) // 12 - 1}"
             self.error(number, column, f"the note {written}{why} is {name}, and there is no "
                        f"{name} bar: this instrument has {lowest} to {highest}",
-                       f"use the notes {written_range(self.instrument, self.transpose)}")
+                       f"use the notes {written_range(self.instrument, self.transpose)}", missing_bar=True)
             return None
         return midi, bar
 
@@ -340,7 +340,7 @@ def parse_song(text: str, path: Path | str = "<song>", instrument: Instrument | 
     song, errors = check_song(text, path, instrument)
     if song is None:
         raise SongProblem(errors[0].path, errors[0].message, errors[0].line, errors[0].column, errors[0].fix,
-                          tuple(errors[1:]))
+                          tuple(errors[1:]), missing_bar=errors[0].missing_bar)
     return song
 
 

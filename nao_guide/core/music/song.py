@@ -36,10 +36,12 @@ class SongProblem(FileProblem):
     sees every mistake at once, not one per try)."""
 
     def __init__(self, path: Path | str, message: str, line: int | None = None, column: int | None = None,
-                 fix: str = "", more: tuple[SongProblem, ...] = ()) -> None:
+                 fix: str = "", more: tuple[SongProblem, ...] = (), missing_bar: bool = False) -> None:
         self.column = column
         self.message = message
         self.more = more
+        self.missing_bar = missing_bar
+        """The song is fine but asks for a note this instrument has no bar for (it fits another one)."""
         super().__init__(path, message, line, fix)
         where = f"{self.path}:{line}:{column}" if line and column else (f"{self.path}:{line}" if line else
                                                                           f"{self.path}")
@@ -52,6 +54,11 @@ class SongProblem(FileProblem):
     def problems(self) -> tuple[SongProblem, ...]:
         """This problem followed by the others found in the same file."""
         return (self, *self.more)
+
+    @property
+    def only_missing_bars(self) -> bool:
+        """Every problem is a note without a bar: the song is for another instrument, not written wrong."""
+        return all(p.missing_bar for p in self.problems)
 
     def location(self) -> str:
         """'file:line:column' (as far as known)."""
