@@ -74,3 +74,39 @@ def test_another_shape_is_found_servoed_and_played_to_its_outermost_bars(tmp_pat
         assert performer.servo_looks > 0
         score = score_report(report, parts.sim.hits.events)
     assert (score.right, len(score.notes)) == (6, 6), score
+
+
+def test_instrument_measure_counts_the_bars_and_their_pitch_in_simulated_key_frames(tmp_path: Path) -> None:
+    """Each shipped instrument's key-frames (the overhead lamp and the north one, in the lab world) are
+    measured: the bar count exactly, the reference bars the corners were marked on, and the pitch within 4 %.
+    The size rests on where the robot expects the bars' top: the lab robot's lean puts them 9 mm higher than
+    that, so the pitch comes out 3-4 % large (0.7 mm of 18, 0.8 of 22.9, 1.0 of 30); a pitch measured with a
+    ruler (--pitch-mm) sets it. The proposal reads back as an instrument file."""
+    from nao_guide.cli import main
+    from nao_guide.core.instrument import shipped_instruments
+
+    for name in shipped_instruments():
+        truth = load_instrument(name)
+        folder = tmp_path / name
+        capture_simulated_set(folder, with_overrides(default_scenario(), instrument__file=truth.source),
+                              ("overhead", "north"))
+        out = tmp_path / f"{name}-measured.toml"
+        assert main(["instrument", "measure", "--set", str(folder), "-o", str(out)]) == 0
+        measured = load_instrument(out)
+        pitch, true_pitch = (measured.bars[1].x - measured.bars[0].x), (truth.bars[1].x - truth.bars[0].x)
+        assert len(measured.bars) == len(truth.bars), name
+        assert abs(pitch / true_pitch - 1) < 0.04, (name, pitch, true_pitch)
+        ref = [measured.bars.index(measured.bar(n)) for n in _reference_notes(measured)]
+        assert ref == [b.index for b in (truth.bar(n) for n in _reference_notes(truth))], name
+        ruler = tmp_path / f"{name}-ruler.toml"
+        assert main(["instrument", "measure", "--set", str(folder), "-o", str(ruler),
+                     "--pitch-mm", f"{true_pitch * 1000:.2f}"]) == 0
+        by_hand = load_instrument(ruler)
+        assert abs((by_hand.bars[1].x - by_hand.bars[0].x) - true_pitch) < 0.0002, name
+        assert abs(by_hand.bars[0].width - truth.bars[0].width) < 0.0015, name
+
+
+def _reference_notes(instrument: Instrument) -> list[str]:
+    """The notes of the bars an instrument's key-points are on (the outermost corners' nearest bars)."""
+    xs = [instrument.corners[0, 0], instrument.corners[2, 0]]
+    return [min(instrument.bars, key=lambda b: abs(abs(b.x - x) - b.width / 2)).note for x in xs]

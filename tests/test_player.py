@@ -225,6 +225,7 @@ def test_another_instrument_maps_by_pitch(tmp_path: Path):
     text = (Path(INSTRUMENT.source)).read_text(encoding="utf-8")
     head, *bars = text.split("[[bar]]")
     eight = tmp_path / "eight.toml"
+    head = head.replace('bars = ["E5", "E6"]', 'bars = ["D5", "B5"]')  # key-points on bars this one has
     eight.write_text(head + "[[bar]]".join(["", *bars[:8]]), encoding="utf-8")
     small = load_instrument(eight)
     assert small.notes == ("C5", "D5", "E5", "F5", "G5", "A5", "B5", "C6")

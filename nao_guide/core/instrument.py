@@ -154,10 +154,11 @@ class Instrument:
 
     @cached_property
     def geometry_id(self) -> str:
-        """A hash of what the camera and the arms depend on (bars, frame, colours, key-points; not the name
-        or the sound): a key-frame set or reach table made for one id is wrong for any other."""
+        """A hash of what the camera and the arms depend on (the bars' places, sizes and colours, the frame,
+        the key-points; not the name, the notes or the sound): a key-frame set made for one id is wrong for
+        any other."""
         facts = {
-            "bars": [[b.note, round(b.x, 6), round(b.length, 6), round(b.width, 6), [round(c, 4) for c in b.colour]]
+            "bars": [[round(b.x, 6), round(b.length, 6), round(b.width, 6), [round(c, 4) for c in b.colour]]
                      for b in self.bars],
             "thickness": round(self.thickness, 6),
             "frame": [round(v, 6) for v in (self.frame.height, self.frame.margin_x, self.frame.margin_y,

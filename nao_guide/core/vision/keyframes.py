@@ -7,7 +7,7 @@ was taken in and where it came from; and, once for the set, the camera calibrati
     {
       "format": "nao-guide key-frames 1",
       "instrument": "Twelve-bar diatonic metallophone",
-      "instrument_geometry": "c99fdaadf270ffa7",
+      "instrument_geometry": "dbc5ffaa2318be0a",
       "calibration": {"name": "...", "image_size": [640, 480], "camera_matrix": [[...]],
                       "distortion_coefficients": [k1, k2, p1, p2, k3]},
       "keyframes": [
