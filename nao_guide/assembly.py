@@ -15,6 +15,7 @@ real NAO).
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +31,10 @@ from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.keyframes import (
     KeyFrameSet,
     default_set_name,
+    find_keyframe_set,
     has_keyframe_set,
+    instrument_problem,
+    is_shipped,
     load_keyframe_set,
     user_root,
 )
@@ -68,7 +72,7 @@ class Knowledge:
         keyframes capture`, and kept in the user's data folder."""
         instrument = instrument or load_instrument()
         name = keyframes or default_set_name(instrument)
-        if simulated and keyframes is None and not has_keyframe_set(name):
+        if simulated and keyframes is None and _needs_capture(name, instrument):
             from nao_guide.robot.sim.keyframe_capture import capture_for
 
             capture_for(instrument, user_root() / name, progress)
@@ -78,6 +82,21 @@ class Knowledge:
         if not span.playable:
             raise FileProblem(instrument.source, span.message(), fix="play an instrument with fewer or narrower bars")
         return cls(table, kset, instrument)
+
+
+def _needs_capture(name: str | Path, instrument: Instrument) -> bool:
+    """Whether the simulation must take key-frames of `instrument`: it has no set yet, or the one taken for it
+    before shows it as it was before its file was changed (that set is then replaced)."""
+    if not has_keyframe_set(name):
+        return True
+    folder = find_keyframe_set(name)
+    if folder.resolve() != (user_root() / name).resolve() or is_shipped(folder):
+        return False  # a set someone made: used as it is (and refused if it is of another instrument)
+    kset = load_keyframe_set(folder)
+    if instrument_problem(kset, instrument) is None or any(f.source != "simulation" for f in kset.frames):
+        return False
+    shutil.rmtree(folder)
+    return True
 
 
 KnowledgeSource = Knowledge | Callable[[], Knowledge]
