@@ -72,7 +72,7 @@ class Knowledge:
         keyframes capture`, and kept in the user's data folder."""
         instrument = instrument or load_instrument()
         name = keyframes or default_set_name(instrument)
-        if simulated and keyframes is None and _needs_capture(name, instrument):
+        if simulated and keyframes is None and needs_simulated_capture(name, instrument):
             from nao_guide.robot.sim.keyframe_capture import capture_for
 
             capture_for(instrument, user_root() / name, progress)
@@ -84,7 +84,7 @@ class Knowledge:
         return cls(table, kset, instrument)
 
 
-def _needs_capture(name: str | Path, instrument: Instrument) -> bool:
+def needs_simulated_capture(name: str | Path, instrument: Instrument) -> bool:
     """Whether the simulation must take key-frames of `instrument`: it has no set yet, or the one taken for it
     before shows it as it was before its file was changed (that set is then replaced)."""
     if not has_keyframe_set(name):
@@ -190,4 +190,5 @@ def assemble(spec: SessionSpec, knowledge: KnowledgeSource) -> Assembly:
     return Assembly(robot, detector, known.table, sim, ear)
 
 
-__all__ = ["Assembly", "Knowledge", "KnowledgeSource", "SessionSpec", "TableProgress", "assemble"]
+__all__ = ["Assembly", "Knowledge", "KnowledgeSource", "SessionSpec", "TableProgress", "assemble",
+           "needs_simulated_capture"]

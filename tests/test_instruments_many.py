@@ -193,18 +193,18 @@ def test_the_simulation_retakes_its_own_key_frames_of_an_instrument_whose_file_c
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
     """A set the simulation took of an instrument is replaced once the file describes another shape; a set
     someone marked by hand never is (it is refused with the fix instead)."""
-    from nao_guide.assembly import _needs_capture
+    from nao_guide.assembly import needs_simulated_capture
 
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
     monkeypatch.chdir(tmp_path)
     wide = load_instrument(WIDE)
-    assert _needs_capture("wide-12", wide)  # none yet
+    assert needs_simulated_capture("wide-12", wide)  # none yet
     ours = tmp_path / "data" / "nao-guide" / "keyframes" / "wide-12"
     shutil.copytree(shipped_root() / "default", ours)  # taken in the simulation, but of the shipped instrument
-    assert _needs_capture("wide-12", wide) and not ours.exists()
+    assert needs_simulated_capture("wide-12", wide) and not ours.exists()
     shutil.copytree(shipped_root() / "default", ours)
     index = json.loads((ours / "keyframes.json").read_text())
     index["keyframes"][0]["source"] = "annotated"
     (ours / "keyframes.json").write_text(json.dumps(index))
-    assert not _needs_capture("wide-12", wide) and ours.exists()
-    assert not _needs_capture("default", load_instrument())  # the shipped set is never retaken
+    assert not needs_simulated_capture("wide-12", wide) and ours.exists()
+    assert not needs_simulated_capture("default", load_instrument())  # the shipped set is never retaken
