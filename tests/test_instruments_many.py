@@ -208,3 +208,21 @@ def test_the_simulation_retakes_its_own_key_frames_of_an_instrument_whose_file_c
     (ours / "keyframes.json").write_text(json.dumps(index))
     assert not needs_simulated_capture("wide-12", wide) and ours.exists()
     assert not needs_simulated_capture("default", load_instrument())  # the shipped set is never retaken
+
+
+def test_annotating_for_a_new_description_rebinds_a_set_and_its_check_finds_corners_that_do_not_fit(
+        tmp_path: Path):
+    """A museum measures its instrument, writes its file, and marks its key-frames again for it: the set is
+    then of that instrument; a corner marked for the old description no longer fits the new one's shape."""
+    from nao_guide.cli import main
+
+    mine = tmp_path / "mine"
+    shutil.copytree(shipped_root() / "default", mine)
+    first = load_keyframe_set(mine).frames[0]
+    corners = " ".join(f"{u:.1f},{v:.1f}" for u, v in first.corners)
+    assert main(["keyframes", "annotate", str(mine / first.image), "--set", str(mine), "--corners", corners,
+                 "--instrument", str(WIDE)]) == 0
+    kset = load_keyframe_set(mine, load_instrument(WIDE))  # of the wide one now
+    assert kset.instrument_name == "Wide twelve-bar metallophone"
+    problems = check_keyframe_set(mine, instrument=load_instrument(WIDE))
+    assert any("do not fit the instrument's shape" in p.message for p in problems)

@@ -178,7 +178,7 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     if problem:
         return _err(f"{image_path.name}: {problem}")
     lighting = args.lighting or image_path.stem
-    kset = new_keyframe_set(folder, calibration, instrument_from_args(args))
+    kset = new_keyframe_set(folder, calibration, instrument_from_args(args), rebind=bool(args.instrument))
     target = folder / image_path.name
     if image_path.resolve() != target.resolve():
         folder.mkdir(parents=True, exist_ok=True)

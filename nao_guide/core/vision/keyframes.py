@@ -461,17 +461,20 @@ def dumps(node: object, indent: int = 0) -> str:
     return json.dumps(node)
 
 
-def new_keyframe_set(folder: Path | str, calibration: Calibration, instrument: Instrument | None = None) -> KeyFrameSet:
-    """An empty set to add key-frames to (an existing one is read and extended)."""
+def new_keyframe_set(folder: Path | str, calibration: Calibration, instrument: Instrument | None = None,
+                     rebind: bool = False) -> KeyFrameSet:
+    """An empty set to add key-frames to (an existing one is read and extended). An existing set of another
+    instrument is refused, unless `rebind`: then it is taken to show `instrument` from now on (the same
+    physical instrument, described anew: `check_keyframe_set` then finds corners that do not fit it)."""
     folder = Path(folder)
     _refuse_shipped(folder)
     instrument = instrument or load_instrument()
     if (folder / INDEX_FILE).is_file():
-        kset = load_keyframe_set(folder, instrument)
+        kset = load_keyframe_set(folder, None if rebind else instrument)
         if kset.calibration.mismatch(calibration):
             raise FileProblem(kset.index_path, f"the set was taken with another calibration ({kset.calibration.name})",
                               fix="use a new set name for this camera")
-        return replace(kset, instrument_geometry=instrument.geometry_id)
+        return replace(kset, instrument_name=instrument.name, instrument_geometry=instrument.geometry_id)
     return KeyFrameSet(folder, calibration, [], instrument.name, instrument.geometry_id)
 
 
