@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING
 
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.kinematics import ReachTable, load_reach_table
-from nao_guide.core.kinematics.span import arm_span
+from nao_guide.core.placement import ACCEPTED, AcceptedRegion
+from nao_guide.core.region_fit import load_region_fit
 from nao_guide.core.tomlfile import FileProblem
 from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.detector import InstrumentDetector
@@ -60,6 +61,9 @@ class Knowledge:
     table: ReachTable
     kset: KeyFrameSet
     instrument: Instrument = field(default_factory=load_instrument)
+    region: AcceptedRegion = ACCEPTED
+    """Where the instrument is accepted: the thesis' region, or less of it for an instrument that needs
+    more exact placing (core/region_fit.py)."""
 
     @classmethod
     def load(cls, keyframes: str | Path | None = None, table_progress: TableProgress | None = None,
@@ -78,10 +82,13 @@ class Knowledge:
             capture_for(instrument, user_root() / name, progress)
         kset = load_keyframe_set(name, instrument)
         table = load_reach_table(instrument, progress=table_progress)
-        span = arm_span(instrument, table=table, edges_too=False)
-        if not span.playable:
-            raise FileProblem(instrument.source, span.message(), fix="play an instrument with fewer or narrower bars")
-        return cls(table, kset, instrument)
+        fit = load_region_fit(instrument, table)
+        if not fit.span.playable:
+            raise FileProblem(instrument.source, fit.span.message(),
+                              fix="play an instrument with fewer or narrower bars")
+        if fit.message() and progress is not None:
+            progress(fit.message())
+        return cls(table, kset, instrument, fit.region)
 
 
 def needs_simulated_capture(name: str | Path, instrument: Instrument) -> bool:
@@ -127,6 +134,8 @@ class Assembly:
     robot: Robot
     detector: InstrumentDetector
     table: ReachTable
+    region: AcceptedRegion = ACCEPTED
+    """Where this instrument is accepted (`Knowledge.region`)."""
     sim: Simulation | None = None
     """The simulation behind the robot (None on a NAO): for the simulated visitor, scoring and sound."""
     ear: Ear | None = None
@@ -135,12 +144,12 @@ class Assembly:
     def performer(self, progress: Progress | None = None, servo_enabled: bool = True,
                   config: PlayConfig = DEFAULT_PLAY) -> Performer:
         return Performer(self.robot, self.detector, table=self.table, config=config, progress=progress, ear=self.ear,
-                         servo_enabled=servo_enabled)
+                         servo_enabled=servo_enabled, region=self.region)
 
     def guide(self, listener: Listener | None = None, speaker: Speaker | None = None, lang: str = "en",
               sim_hooks: SimHooks | None = None, config: GuideConfig = DEFAULT_GUIDE) -> Guide:
         return Guide(self.robot, self.detector, listener=listener, speaker=speaker, lang=lang, table=self.table,
-                     ear=self.ear, sim_hooks=sim_hooks, config=config)
+                     ear=self.ear, sim_hooks=sim_hooks, config=config, region=self.region)
 
     def close(self) -> None:
         self.robot.close()
@@ -187,7 +196,7 @@ def assemble(spec: SessionSpec, knowledge: KnowledgeSource) -> Assembly:
     except BaseException:
         robot.close()
         raise
-    return Assembly(robot, detector, known.table, sim, ear)
+    return Assembly(robot, detector, known.table, known.region, sim, ear)
 
 
 __all__ = ["Assembly", "Knowledge", "KnowledgeSource", "SessionSpec", "TableProgress", "assemble",

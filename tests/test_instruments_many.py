@@ -226,3 +226,22 @@ def test_annotating_for_a_new_description_rebinds_a_set_and_its_check_finds_corn
     assert kset.instrument_name == "Wide twelve-bar metallophone"
     problems = check_keyframe_set(mine, instrument=load_instrument(WIDE))
     assert any("do not fit the instrument's shape" in p.message for p in problems)
+
+
+def test_an_instrument_whose_key_points_reach_the_picture_edge_gets_a_smaller_region(tmp_path: Path, table):  # type: ignore[no-untyped-def]
+    """The wide twelve-bar with its key-points on the E bars: at the accepted region's near-left corner E5's
+    near corner leaves the picture, so it is accepted only nearer the middle, and the robot says so."""
+    from nao_guide.core.placement import ACCEPTED
+    from nao_guide.core.region_fit import fit_region, load_region_fit, shrunk
+
+    on_e = load_instrument(_variant(tmp_path, "wide-e", ("bar_pitch = 0.0228571", "bar_pitch = 0.024"),
+                                    ("bar_width = 0.020", "bar_width = 0.021")))
+    assert hidden_keypoints(on_e) == ["near-left"]
+    fit = fit_region(on_e, table)  # the shipped table: only where the solves start
+    assert fit.fits and fit.region == shrunk(ACCEPTED, 0.7)
+    assert "more exactly" in fit.message() and "7 mm to a side" in fit.message()
+    shipped = fit_region(load_instrument("fifteen-bar"), table)
+    assert shipped.fits and shipped.region == ACCEPTED and shipped.message() == ""
+    kept = load_region_fit(load_instrument(), table, cache_dir=tmp_path)
+    assert kept == load_region_fit(load_instrument(), table, cache_dir=tmp_path)  # read back the same
+    assert kept.region == ACCEPTED
