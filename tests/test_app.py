@@ -75,7 +75,7 @@ def test_a_robot_that_cannot_be_reached_is_said_plainly(tmp_path: Path) -> None:
 
 def test_the_welcome_screen_chooses_the_instrument_before_connecting(tmp_path: Path) -> None:
     """A museum with the children's metallophone picks it on the welcome screen: the session is opened for it
-    and the songs are read against it (London Bridge needs an F5 it lacks)."""
+    and the songs are read against it (London Bridge needs an F5 it lacks; the song list says how many)."""
     from textual.widgets import Select
 
     seen: list[str | None] = []
@@ -86,15 +86,18 @@ def test_the_welcome_screen_chooses_the_instrument_before_connecting(tmp_path: P
             return super().__call__(config, listener, progress)
 
     async def run() -> None:
-        app = make_app(tmp_path, Recording())
+        connector = Recording()
+        app = make_app(tmp_path, connector)
         async with app.run_test(size=SIZE) as pilot:
             app.screen.query_one("#instrument", Select).value = "pentatonic-8"
             await pilot.pause()
-            await pilot.click("#start")
-            await wait_for(pilot, lambda: app.session is not None)
+            app.screen.query_one("#start").focus()
+            await to_play(pilot, connector)
             assert seen == ["pentatonic-8"]
             assert app.instrument.key == "pentatonic-8"
             assert not app.library.find("london_bridge").ok and app.library.find("hot_cross_buns").ok
+            assert app.screen.query_one("#songs").row_count == 3  # the three it has every note of
+            assert "10 more songs need bars the Eight-bar pentatonic" in screen_text(app)
 
     asyncio.run(run())
 

@@ -43,6 +43,7 @@ class PlayScreen(FlowScreen):
         with Horizontal(id="play-body"):
             with Vertical(id="song-list"):
                 yield DataTable(id="songs", cursor_type="row", zebra_stripes=True)
+                yield Label("", id="songs-not-for")
             with Vertical(id="now"):
                 yield Label("", id="now-title")
                 yield ProgressBar(total=1, show_eta=False, id="song-progress")
@@ -63,8 +64,14 @@ class PlayScreen(FlowScreen):
     def songs_changed(self) -> None:
         table = self.query_one(DataTable)
         table.clear()
-        for ref, title, composer, length in song_rows(self.host.library.entries()):
+        entries = self.host.library.entries()
+        for ref, title, composer, length in song_rows(entries):
             table.add_row(title, composer, length, key=ref)
+        other = sum(1 for e in entries if e.problem is not None and e.problem.only_missing_bars)
+        note = self.w("not_for", n=other, instrument=self.host.instrument.name) if other else ""
+        label = self.query_one("#songs-not-for", Label)
+        label.update(note)
+        label.display = bool(note)
 
     def ready_to_play(self) -> None:
         self.query_one("#play-status", Label).update(self.w("ready"))

@@ -44,6 +44,7 @@ WORDS: dict[str, dict[str, str]] = {
         "in_hand": "in my hand ✔",
         "aim_ok": "My aim is right.",
         "which_song": "Which song shall I play?",
+        "not_for": "{n} more songs need bars the {instrument} does not have (`nao-guide songs list` says which).",
         "col_song": "Song",
         "col_by": "By",
         "col_length": "Length",
@@ -95,6 +96,8 @@ WORDS: dict[str, dict[str, str]] = {
         "in_hand": "in mijn hand ✔",
         "aim_ok": "Ik mik goed.",
         "which_song": "Welk liedje zal ik spelen?",
+        "not_for": "Nog {n} liedjes hebben staven nodig die de {instrument} niet heeft (`nao-guide songs list` "
+                   "zegt welke).",
         "col_song": "Liedje",
         "col_by": "Van",
         "col_length": "Duur",
