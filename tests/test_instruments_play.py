@@ -1,7 +1,7 @@
-"""Issue 14 in the simulation: other metallophones, each described by a file only, found, servoed and played
-with every note right (scored by the simulation's hit events). The wide one of the issue is placed by the
-simulated visitor, as in a museum; the 8-bar pentatonic and the 15-bar one stand where a visitor was told to
-put them and play a tune that reaches their outermost bars.
+"""Issue 14 in the simulation: other metallophones, each described by a file only, placed by the simulated
+visitor as the robot asks, found, servoed and played with every note right (scored by the simulation's hit
+events): the wide one of the issue, the 8-bar pentatonic and the 15-bar one, each a tune that reaches its
+outermost bars.
 
 Each instrument needs what a new one needs: key-frames taken of it (here three lights, not the thesis' ten, to
 keep the suite short) and a reach table (here on a coarser grid than the product's)."""
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from nao_guide.assembly import Knowledge, SessionSpec, assemble
+from nao_guide.assembly import Knowledge
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.kinematics import load_reach_table
 from nao_guide.core.kinematics.reach import ReachSpec
@@ -25,7 +25,6 @@ from nao_guide.core.vision.keyframes import load_keyframe_set
 from nao_guide.headless import demo_scenario, run_session
 from nao_guide.robot.sim.keyframe_capture import capture_simulated_set
 from nao_guide.robot.sim.scenario import default_scenario, with_overrides
-from nao_guide.robot.sim.scoring import score_report
 
 pytestmark = pytest.mark.render
 
@@ -50,30 +49,19 @@ def _outer_tune(instrument: Instrument) -> Song:
     return song_from_notes("Outer bars", notes, instrument, unit=Fraction(1, 4), tempo=Tempo(90))
 
 
-def test_the_wide_metallophone_is_placed_found_servoed_and_played(tmp_path: Path) -> None:
-    wide = load_instrument(WIDE)
-    scenario = with_overrides(demo_scenario(), instrument__file=WIDE)
+@pytest.mark.parametrize("name", [str(WIDE), "pentatonic-8", "fifteen-bar"], ids=["wide-12", "pentatonic-8",
+                                                                               "fifteen-bar"])
+def test_another_metallophone_is_placed_found_servoed_and_played_to_its_outermost_bars(tmp_path: Path,
+                                                                                        name: str) -> None:
+    instrument = load_instrument(name)
+    scenario = with_overrides(demo_scenario(), instrument__file=instrument.source)
     out = io.StringIO()
-    summary = run_session(scenario, _outer_tune(wide), "en", out, _knowledge(wide, tmp_path))
+    summary = run_session(scenario, _outer_tune(instrument), "en", out, _knowledge(instrument, tmp_path))
     assert summary["placed"], out.getvalue()
     assert summary["played"], out.getvalue()
     assert summary["ground_truth"] == {"right": 6, "wrong": 0, "missed": 0, "notes": 6}, out.getvalue()
-    assert "checking my aim" in out.getvalue()
-
-
-@pytest.mark.parametrize("name", ["pentatonic-8", "fifteen-bar"])
-def test_another_shape_is_found_servoed_and_played_to_its_outermost_bars(tmp_path: Path, name: str) -> None:
-    instrument = load_instrument(name)
-    scenario = with_overrides(default_scenario(), instrument__file=instrument.source, instrument__x=0.205,
-                              instrument__y=-0.006, instrument__yaw_deg=3.0)
-    with assemble(SessionSpec(scenario=scenario), _knowledge(instrument, tmp_path)) as parts:
-        assert parts.sim is not None and parts.detector.instrument.geometry_id == instrument.geometry_id
-        performer = parts.performer()
-        report = performer.play(_outer_tune(instrument))
-        assert report.completed, report.messages
-        assert performer.servo_looks > 0
-        score = score_report(report, parts.sim.hits.events)
-    assert (score.right, len(score.notes)) == (6, 6), score
+    text = out.getvalue()
+    assert "checking my aim" in text and "good position" in text
 
 
 def test_instrument_measure_counts_the_bars_and_their_pitch_in_simulated_key_frames(tmp_path: Path) -> None:
