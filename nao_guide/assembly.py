@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.kinematics import ReachTable, load_reach_table
+from nao_guide.core.kinematics.span import Span, arm_span
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion
 from nao_guide.core.region_fit import load_region_fit
 from nao_guide.core.tomlfile import FileProblem
@@ -79,16 +80,21 @@ class Knowledge:
         if simulated and keyframes is None and needs_simulated_capture(name, instrument):
             from nao_guide.robot.sim.keyframe_capture import capture_for
 
+            _refuse_too_wide(instrument, arm_span(instrument, edges_too=False))  # before pictures and a table
             capture_for(instrument, user_root() / name, progress)
         kset = load_keyframe_set(name, instrument)
         table = load_reach_table(instrument, progress=table_progress)
         fit = load_region_fit(instrument, table)
-        if not fit.span.playable:
-            raise FileProblem(instrument.source, fit.span.message(),
-                              fix="play an instrument with fewer or narrower bars")
+        _refuse_too_wide(instrument, fit.span)
         if fit.message() and progress is not None:
             progress(fit.message())
         return cls(table, kset, instrument, fit.region)
+
+
+def _refuse_too_wide(instrument: Instrument, span: Span) -> None:
+    """An instrument the arms do not span: said with the bars they cannot reach."""
+    if not span.playable:
+        raise FileProblem(instrument.source, span.message(), fix="play an instrument with fewer or narrower bars")
 
 
 def needs_simulated_capture(name: str | Path, instrument: Instrument) -> bool:

@@ -245,3 +245,21 @@ def test_an_instrument_whose_key_points_reach_the_picture_edge_gets_a_smaller_re
     kept = load_region_fit(load_instrument(), table, cache_dir=tmp_path)
     assert kept == load_region_fit(load_instrument(), table, cache_dir=tmp_path)  # read back the same
     assert kept.region == ACCEPTED
+
+
+def test_an_instrument_too_wide_for_the_arms_is_refused_with_the_bars_named(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]):
+    """Sixteen bars 50 mm apart: the outermost are out of reach wherever the instrument stands. The robot says
+    which before it takes a single picture of it."""
+    from nao_guide.cli import main
+
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    monkeypatch.chdir(tmp_path)
+    extra = "".join(f'[[bar]]\nnote = "{n}"\nlength = 0.055\n' for n in ("A6", "B6", "C7", "D7"))
+    wide = _variant(tmp_path, "too-wide", ("bar_pitch = 0.0228571", "bar_pitch = 0.050"),
+                    ("bar_width = 0.020", "bar_width = 0.040"), ('name = "Twelve-bar diatonic', 'name = "Big'))
+    wide.write_text(wide.read_text() + extra)
+    assert main(["play", "hot_cross_buns", "--instrument", str(wide)]) == 2
+    err = capsys.readouterr().err
+    assert "my arms cannot reach C5, D5, E5, B6, C7 and D7 of the Big" in err and "fewer or narrower" in err
+    assert not (tmp_path / "data" / "nao-guide" / "keyframes").exists()
