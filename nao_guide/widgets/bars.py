@@ -54,7 +54,8 @@ class BarKey(Static):
 
 
 class BarKeys(Widget):
-    """The twelve bars side by side, shorter to the right like the real ones."""
+    """The instrument's bars side by side, as long as the real ones; the first twelve have keyboard keys (an
+    instrument with more has its others clicked)."""
 
     DEFAULT_CSS = """
     BarKeys { height: auto; width: 1fr; }
