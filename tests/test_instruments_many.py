@@ -156,7 +156,7 @@ def test_the_instrument_is_chosen_once_for_every_command(monkeypatch: pytest.Mon
     parser = build_parser()
     for argv in (["play", "x"], ["demo"], ["bench", "play"], ["bench", "vision"], ["bench", "moved"],
                  ["keyframes", "capture"], ["keyframes", "check", "default"], ["sim", "snapshot", "-o", "x.png"],
-                 ["songs", "list"], []):
+                 ["songs", "list"], ["virtual-nao"], ["check-robot"], []):
         args = parser.parse_args([*argv, "--instrument", "pentatonic-8"])
         assert instrument_from_args(args, scenario_from_args(args)).key == "pentatonic-8", argv
         assert scenario_from_args(args).instrument.load_instrument().key == "pentatonic-8", argv

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nao_guide.commands.common import (
+    add_instrument_argument,
     add_robot_argument,
     print_json,
     progress_to_stderr,
@@ -162,6 +163,7 @@ def register(sub: Subparsers) -> None:
     v.add_argument("--port", type=int, default=9559, help="port (default 9559, NAOqi's; 0 picks a free one)")
     v.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this computer only)")
     v.add_argument("--scenario", metavar="FILE", help="simulation scenario (TOML), see scenarios/")
+    add_instrument_argument(v)
     v.add_argument("--tls", action="store_true", help="speak tcps:// like NAOqi 2.9 (self-signed certificate)")
     v.add_argument("--tls-cert", metavar="PEM", help="certificate for tcps:// (with --tls-key)")
     v.add_argument("--tls-key", metavar="PEM", help="private key for tcps://")
@@ -175,6 +177,7 @@ def register(sub: Subparsers) -> None:
                                            "say hello; --move also moves the arms")
     add_robot_argument(c)
     c.add_argument("--scenario", metavar="FILE", help="scenario, for the embedded simulation")
+    add_instrument_argument(c)
     c.add_argument("--frames", type=int, default=5, help="camera frames to fetch (default 5)")
     c.add_argument("--snapshot", metavar="FILE.png", help="save the last camera frame")
     c.add_argument("--move", action="store_true", help="raise both arms slowly and bring them back, then rest")
