@@ -221,3 +221,24 @@ def test_esc_in_the_song_list_stops_the_robot_and_goes_back(tmp_path: Path) -> N
             assert isinstance(app.screen, EditorScreen) and app.stopped_count == 1
 
     asyncio.run(run())
+
+
+def test_the_fifteen_bar_metallophone_has_a_key_for_every_bar(tmp_path: Path) -> None:
+    """Bars 13 to 15 go on along the keyboard ([ ] \\); on the shipped twelve bars those keys add nothing."""
+    from app_fakes import FakeConnector
+
+    from nao_guide.app import AppConfig, NaoGuideApp
+
+    async def run(instrument: str) -> list[tuple[int, ...]]:
+        config = AppConfig(songs_dir=tmp_path / instrument / "songs", draft_path=tmp_path / instrument / "d.json",
+                           audio=False, output_dir=tmp_path, instrument=instrument)
+        app = NaoGuideApp(config, connector=FakeConnector())
+        async with app.run_test(size=SIZE) as pilot:
+            await pilot.press("f2")
+            await pilot.pause()
+            await pilot.press("1", "left_square_bracket", "right_square_bracket", "backslash")
+            await pilot.pause()
+            return [n.bars for n in editor(app).draft.state.notes]  # type: ignore[union-attr]
+
+    assert asyncio.run(run("fifteen-bar")) == [(0,), (12,), (13,), (14,)]
+    assert asyncio.run(run("metallophone")) == [(0,)]

@@ -12,9 +12,11 @@ from textual.widgets import Static
 
 from nao_guide.core.instrument import Bar, Instrument
 
-KEY_NAMES = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "minus", "equals_sign")
-"""The keyboard keys of bars 1..12 (the thesis numbered the bars 1 to 12), left to right."""
-KEY_LABELS = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "-", "=")
+KEY_NAMES = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "minus", "equals_sign",
+             "left_square_bracket", "right_square_bracket", "backslash", "apostrophe")
+"""The keyboard keys of bars 1..16 (the thesis numbered its bars 1 to 12; an instrument of up to 16 bars
+goes on along the keyboard), left to right."""
+KEY_LABELS = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "-", "=", "[", "]", "\\", "'")
 LIGHT_SECONDS = 0.35
 
 
@@ -54,8 +56,7 @@ class BarKey(Static):
 
 
 class BarKeys(Widget):
-    """The instrument's bars side by side, as long as the real ones; the first twelve have keyboard keys (an
-    instrument with more has its others clicked)."""
+    """The instrument's bars side by side, as long as the real ones, each with its keyboard key."""
 
     DEFAULT_CSS = """
     BarKeys { height: auto; width: 1fr; }
