@@ -31,6 +31,7 @@ from nao_guide.core.tomlfile import FileProblem
 from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.keyframes import (
+    INDEX_FILE,
     KeyFrameSet,
     default_set_name,
     find_keyframe_set,
@@ -81,7 +82,10 @@ class Knowledge:
             from nao_guide.robot.sim.keyframe_capture import capture_for
 
             _refuse_too_wide(instrument, arm_span(instrument, edges_too=False))  # before pictures and a table
-            capture_for(instrument, user_root() / name, progress)
+            ours = user_root() / name
+            if (ours / INDEX_FILE).is_file():
+                shutil.rmtree(ours)  # the set the simulation took of the file's old shape
+            capture_for(instrument, ours, progress)
         kset = load_keyframe_set(name, instrument)
         table = load_reach_table(instrument, progress=table_progress)
         fit = load_region_fit(instrument, table)
@@ -98,18 +102,15 @@ def _refuse_too_wide(instrument: Instrument, span: Span) -> None:
 
 
 def needs_simulated_capture(name: str | Path, instrument: Instrument) -> bool:
-    """Whether the simulation must take key-frames of `instrument`: it has no set yet, or the one taken for it
-    before shows it as it was before its file was changed (that set is then replaced)."""
+    """Whether the simulation must take key-frames of `instrument`: it has no set yet, or the one it took
+    before shows it as it was before its file was changed (`Knowledge.load` then replaces that one)."""
     if not has_keyframe_set(name):
         return True
     folder = find_keyframe_set(name)
     if folder.resolve() != (user_root() / name).resolve() or is_shipped(folder):
         return False  # a set someone made: used as it is (and refused if it is of another instrument)
     kset = load_keyframe_set(folder)
-    if instrument_problem(kset, instrument) is None or any(f.source != "simulation" for f in kset.frames):
-        return False
-    shutil.rmtree(folder)
-    return True
+    return instrument_problem(kset, instrument) is not None and all(f.source == "simulation" for f in kset.frames)
 
 
 KnowledgeSource = Knowledge | Callable[[], Knowledge]

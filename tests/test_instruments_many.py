@@ -201,8 +201,7 @@ def test_the_simulation_retakes_its_own_key_frames_of_an_instrument_whose_file_c
     assert needs_simulated_capture("wide-12", wide)  # none yet
     ours = tmp_path / "data" / "nao-guide" / "keyframes" / "wide-12"
     shutil.copytree(shipped_root() / "default", ours)  # taken in the simulation, but of the shipped instrument
-    assert needs_simulated_capture("wide-12", wide) and not ours.exists()
-    shutil.copytree(shipped_root() / "default", ours)
+    assert needs_simulated_capture("wide-12", wide) and ours.exists()  # Knowledge.load replaces it
     index = json.loads((ours / "keyframes.json").read_text())
     index["keyframes"][0]["source"] = "annotated"
     (ours / "keyframes.json").write_text(json.dumps(index))
