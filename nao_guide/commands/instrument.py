@@ -45,8 +45,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from nao_guide.core.instrument import load_instrument
-    from nao_guide.core.kinematics.span import arm_span
     from nao_guide.core.music.library import SongLibrary
+    from nao_guide.core.region_fit import fit_region
     from nao_guide.core.tomlfile import FileProblem
     from nao_guide.core.vision.keyframes import default_set_name, instrument_problem, load_keyframe_set
     from nao_guide.core.vision.view import hidden_keypoints
@@ -63,8 +63,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
                            "it should stand -- name "
                            "reference bars nearer the middle, or shorter ones ([keypoints] bars)"))
     print("  measuring the arms' reach ...", file=sys.stderr, flush=True)
-    span = arm_span(instrument)
-    print(f"  reach: {span.message()}")
+    fit = fit_region(instrument)  # what every session does with it
+    if fit.fits and fit.message():
+        print(f"  place: {fit.message()}")
+    print(f"  reach: {fit.span.message()}")
     entries = SongLibrary(instrument=instrument).entries()
     fits = [e for e in entries if e.ok]
     print(f"  songs: {len(fits)} of {len(entries)} have a bar for every note")
@@ -80,7 +82,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     else:
         wrong = instrument_problem(kset, instrument)
         print(f"  key-frames: {kset.folder}" + (f" -- but {wrong.message}" if wrong else f", {len(kset)} of them"))
-    return 0 if span.playable and not hidden else 1
+    return 0 if fit.fits else 1
 
 
 def _cmd_measure(args: argparse.Namespace) -> int:
@@ -131,8 +133,8 @@ def register(sub: Subparsers) -> None:
     lst = p_sub.add_parser("list", help="the shipped instruments")
     lst.set_defaults(handler=_cmd_list)
     chk = p_sub.add_parser("check", help="read an instrument file and say what the robot makes of it: bars, "
-                           "key-points in view, reach, songs, key-frames (exit 1 if the arms cannot reach every bar "
-                           "or a key-point can leave the picture)")
+                           "key-points in view, reach, songs, key-frames (exit 1 if no place in front of the robot "
+                           "has every bar in reach and every key-point in view)")
     chk.add_argument("file", metavar="FILE", help="an instrument file (TOML) or a shipped one's name")
     chk.set_defaults(handler=_cmd_check)
     mea = p_sub.add_parser("measure", help="propose an instrument file from key-frames with their corners marked: "
