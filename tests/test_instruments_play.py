@@ -66,10 +66,11 @@ def test_another_metallophone_is_placed_found_servoed_and_played_to_its_outermos
 
 def test_instrument_measure_counts_the_bars_and_their_pitch_in_simulated_key_frames(tmp_path: Path) -> None:
     """Each shipped instrument's key-frames (the overhead lamp and the north one, in the lab world) are
-    measured: the bar count exactly, the reference bars the corners were marked on, and the pitch within 4 %.
-    The size rests on where the robot expects the bars' top: the lab robot's lean puts them 9 mm higher than
-    that, so the pitch comes out 3-4 % large (0.7 mm of 18, 0.8 of 22.9, 1.0 of 30); a pitch measured with a
-    ruler (--pitch-mm) sets it. The proposal reads back as an instrument file."""
+    measured: the bar count exactly, the reference bars the corners were marked on, and the pitch within 1 mm.
+    The size rests on where the robot expects the bars' top on a level table; the lab robot's lean (1-2°),
+    which would make the pitch 3-4 % large, is taken out with its inertial unit's angles, and its camera mount
+    and head errors leave 1-2 % (0.2 mm of 18, 0.6 of 30); a pitch measured with a ruler (--pitch-mm) sets
+    it. The proposal reads back as an instrument file."""
     from nao_guide.cli import main
     from nao_guide.core.instrument import shipped_instruments
 
@@ -83,7 +84,7 @@ def test_instrument_measure_counts_the_bars_and_their_pitch_in_simulated_key_fra
         measured = load_instrument(out)
         pitch, true_pitch = (measured.bars[1].x - measured.bars[0].x), (truth.bars[1].x - truth.bars[0].x)
         assert len(measured.bars) == len(truth.bars), name
-        assert abs(pitch / true_pitch - 1) < 0.04, (name, pitch, true_pitch)
+        assert abs(pitch - true_pitch) <= 0.001, (name, pitch, true_pitch)
         ref = [measured.bars.index(measured.bar(n)) for n in _reference_notes(measured)]
         assert ref == [b.index for b in (truth.bar(n) for n in _reference_notes(truth))], name
         ruler = tmp_path / f"{name}-ruler.toml"

@@ -179,6 +179,13 @@ def test_qirobot_is_a_robot(robot):
     assert all(status == 0 for _, status in robot.motor_temperatures().values())
 
 
+def test_the_inertial_units_angles_come_through_almemory(nao, robot):
+    """QiRobot.torso_tilt reads ALMemory's InertialSensor AngleX/AngleY, which the virtual NAO serves from
+    its world (the twin stands upright: both 0)."""
+    assert robot.torso_tilt() == pytest.approx(nao.world.robot.torso_tilt(), abs=1e-9)
+    assert robot.torso_tilt() == pytest.approx((0.0, 0.0), abs=1e-9)
+
+
 def test_camera_frame_matches_the_simulation(nao, robot):
     before = robot.time()
     frame = robot.camera_image()

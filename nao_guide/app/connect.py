@@ -146,6 +146,9 @@ class RealTime:
     def request_image(self) -> PendingImage:
         return self._robot.request_image()
 
+    def torso_tilt(self) -> tuple[float, float]:
+        return self._robot.torso_tilt()
+
     def joint_positions(self, names: Any) -> np.ndarray:
         return self._robot.joint_positions(names)
 

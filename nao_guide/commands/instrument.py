@@ -105,7 +105,8 @@ def _cmd_measure(args: argparse.Namespace) -> int:
     done, used = [], []
     for f in frames:
         try:
-            m = measure_bars(kset.read_image(f), f.corners, kset.calibration, f.T_torso_camera, top, pitch)
+            m = measure_bars(kset.read_image(f), f.corners, kset.calibration, f.T_torso_camera, top, pitch,
+                             f.torso_tilt)
         except CannotMeasure as exc:
             print(f"  {f.image}: {exc}", file=sys.stderr)
             continue

@@ -61,6 +61,7 @@ def capture_images(robot: Robot, folder: Path, lighting: Sequence[str],
                    progress: Callable[[str], None] | None = None) -> list[Path]:
     """One picture per lighting name, saved as `<lighting>.png` in `folder`; `before_each(name)` lets a person
     set that light up (and returns when they touch the robot's head). Mark them with `keyframes annotate`."""
+    from nao_guide.core.vision.keyframe_pose import TakenFrom, write_taken_from
     from nao_guide.core.vision.keyframes import write_image
 
     say = progress or (lambda _m: None)
@@ -70,6 +71,7 @@ def capture_images(robot: Robot, folder: Path, lighting: Sequence[str],
             before_each(name)
         image = robot.camera_image()
         paths.append(write_image(folder, f"{name}.png", image.bgr))
+        write_taken_from(paths[-1], TakenFrom(image.T_torso_camera, robot.torso_tilt()))  # for measuring
         say(f"picture {i}/{len(lighting)}: {name} -> {paths[-1]}")
     return paths
 
@@ -146,6 +148,7 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     import cv2
 
     from nao_guide.commands.common import instrument_from_args
+    from nao_guide.core.vision.keyframe_pose import read_taken_from
     from nao_guide.core.vision.keyframes import KeyFrame, is_shipped, new_keyframe_set, save_keyframe_set, upsert
     from nao_guide.core.vision.plane import convex_quadrilateral_problem
 
@@ -183,7 +186,9 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     if image_path.resolve() != target.resolve():
         folder.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(image_path, target)
-    upsert(kset, KeyFrame(image_path.name, lighting, corners, "annotated"))
+    taken = read_taken_from(image_path)  # where the robot was, if it took the picture (capture_images)
+    upsert(kset, KeyFrame(image_path.name, lighting, corners, "annotated", taken.T_torso_camera,
+                          torso_tilt=taken.torso_tilt))
     save_keyframe_set(kset)
     print(f"{image_path.name} ({lighting}) is now a key-frame of {kset.folder} ({len(kset)} in all)")
     return 0

@@ -4,9 +4,13 @@ The text reads back with `load_instrument` as it is, so the proposal can be trie
 
 from __future__ import annotations
 
+import textwrap
+
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.vision.measure import Measurement
 
+HEADER_WIDTH = 110
+"""The header's comment lines are wrapped to this many characters."""
 DIATONIC = ("C", "D", "E", "F", "G", "A", "B")
 FIRST_OCTAVE = 5
 """The notes are guessed as a C major scale from C5 (the thesis' instrument starts there): a person names them."""
@@ -26,13 +30,12 @@ def draft_text(m: Measurement, measured_from: str, name: str = "", template: Ins
     t = template or load_instrument()
     notes = guessed_notes(len(m.bars))
     left, right = (notes[i] for i in m.reference)
-    lines = [
-        f"# Proposed by `nao-guide instrument measure` from {measured_from}.",
-        f"# Sizes: from {m.scale_from}. Measure the pitch (centre to centre",
-        "# of two neighbouring bars) with a ruler; if it differs, run the measurement again with --pitch-mm.",
-        "# CHECK EVERY VALUE, and NAME THE NOTES: they are guessed as a C major scale from C5. Colours are as the",
-        "# camera saw them in that light. Then: `nao-guide instrument check THIS_FILE`.",
-        "",
+    header = (f"Proposed by `nao-guide instrument measure` from {measured_from}. Sizes: from {m.scale_from}. "
+              "Measure the pitch (centre to centre of two neighbouring bars) with a ruler; if it differs, run the "
+              "measurement again with --pitch-mm. CHECK EVERY VALUE, and NAME THE NOTES: they are guessed as a C "
+              "major scale from C5. Colours are as the camera saw them in that light. Then: `nao-guide instrument "
+              "check THIS_FILE`.")
+    lines = [*textwrap.wrap(header, HEADER_WIDTH, initial_indent="# ", subsequent_indent="# "), "",
         f'name = "{name or f"Measured {len(m.bars)}-bar metallophone"}"',
         f"bar_pitch = {m.pitch:.4f}",
         f"bar_width = {min(m.width, m.pitch * 0.95):.4f}",

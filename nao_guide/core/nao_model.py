@@ -25,6 +25,12 @@ SHOULDER_OFFSET_Z = 0.100
 HAND_OFFSET_X = 0.05775
 HAND_OFFSET_Z = 0.01231
 NECK_OFFSET_Z = 0.1265
+HIP_OFFSET_Z = 0.085
+THIGH_LENGTH = 0.100
+TIBIA_LENGTH = 0.1029
+ANKLE_BELOW_TORSO = HIP_OFFSET_Z + THIGH_LENGTH + TIBIA_LENGTH
+"""The ankles' pitch axis below the torso origin with the legs straight (StandInit's knees are nearly so):
+what a standing NAO leans about."""
 
 
 class Side(StrEnum):

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Protocol, TypeAlias, runtime_checkable
 import numpy as np
 
 from nao_guide.core.nao_model import Side
+from nao_guide.core.stance import Tilt
 
 if TYPE_CHECKING:
     from nao_guide.robot.sim.world import Simulation
@@ -89,6 +90,11 @@ class Robot(Protocol):
 
     def request_image(self) -> PendingImage:
         """Ask for the next frame without waiting for it."""
+        ...
+
+    def torso_tilt(self) -> Tilt:
+        """The inertial unit's torso angles now, (roll, pitch) radians from upright (core/stance.py): how the
+        standing robot leans, which its joints cannot tell."""
         ...
 
     def joint_positions(self, names: list[str] | tuple[str, ...]) -> np.ndarray:

@@ -16,6 +16,10 @@ was taken in and where it came from; and, once for the set, the camera calibrati
       ]
     }
 
+An entry may also say where the robot was when it took the picture (`camera_pose`, the camera in the torso
+frame, and `torso_tilt_deg`, the inertial unit's roll and pitch: core/vision/keyframe_pose.py); measuring a
+new instrument from it needs them.
+
 A set is of one instrument: `instrument_geometry` is that instrument's `Instrument.geometry_id`, and a set is
 refused for any other (`instrument_problem`). Without `--keyframes`, an instrument's set is the one named
 after its file (`default_set_name`).
@@ -39,9 +43,11 @@ import numpy as np
 
 from nao_guide.core.atomic import write_bytes_atomic, write_text_atomic
 from nao_guide.core.instrument import Instrument, load_instrument
+from nao_guide.core.stance import Tilt
 from nao_guide.core.tomlfile import FileProblem
 from nao_guide.core.vision import plane
 from nao_guide.core.vision.calibration import Calibration
+from nao_guide.core.vision.keyframe_pose import TakenFrom, parse_taken_from
 from nao_guide.core.vision.pose import pose_from_keypoints
 
 FORMAT = "nao-guide key-frames 1"
@@ -70,12 +76,13 @@ class KeyFrame:
     """Where the camera was (torso frame) when it was taken, if known."""
     added: str = ""
     """ISO time it was added (self-added key-frames)."""
+    torso_tilt: Tilt | None = None
+    """The inertial unit's torso angles when it was taken (core/stance.py), if known."""
 
     def to_json(self) -> dict[str, object]:
         node: dict[str, object] = {"image": self.image, "lighting": self.lighting, "source": self.source,
                                    "corners": [[round(float(u), 3), round(float(v), 3)] for u, v in self.corners]}
-        if self.T_torso_camera is not None:
-            node["camera_pose"] = [[round(float(x), 6) for x in row] for row in self.T_torso_camera]
+        node.update(TakenFrom(self.T_torso_camera, self.torso_tilt).to_json())
         if self.added:
             node["added"] = self.added
         return node
@@ -282,14 +289,11 @@ def _entry(index: Path, text: str, i: int, node: object, seen: set[str]) -> tupl
     if source not in SOURCES:
         return None, Problem(index, f"{label} ({image}): 'source' {source!r} is not one of {', '.join(SOURCES)}",
                              'write "source": "annotated"', line)
-    pose = node.get("camera_pose")
-    T = None
-    if pose is not None:
-        T = np.array(pose, np.float64)
-        if T.shape != (4, 4):
-            return None, Problem(index, f"{label} ({image}): 'camera_pose' must be a 4x4 matrix", "or leave it out",
-                                 line)
-    return KeyFrame(image, lighting.strip(), c, str(source), T, str(node.get("added", ""))), None
+    taken, wrong = parse_taken_from(node)
+    if wrong:
+        return None, Problem(index, f"{label} ({image}): {wrong}", "or leave it out", line)
+    return KeyFrame(image, lighting.strip(), c, str(source), taken.T_torso_camera, str(node.get("added", "")),
+                    taken.torso_tilt), None
 
 
 def instrument_problem(kset: KeyFrameSet, instrument: Instrument, text: str = "") -> Problem | None:

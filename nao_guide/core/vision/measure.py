@@ -7,8 +7,10 @@ the picture is rectified onto that plane and read like a drawing: the dark gaps 
 count and pitch, each bar's ends its length, its middle its colour.
 
 One picture fixes the shape but not its size: the plane's distance is taken as where the robot expects the
-bars' top (the accepted region's nominal height) unless told (`bars_top`), and a pitch measured with a ruler
-(`pitch`) rescales everything. The proposal says which it used.
+bars' top (the accepted region's nominal height, on a level table) unless told (`bars_top`), and a pitch
+measured with a ruler (`pitch`) rescales everything. The proposal says which it used. A standing NAO leans a
+degree or two, which tilts and shifts that plane in the torso frame by millimetres (a 30 mm pitch would come
+out a millimetre long); the inertial unit's angles saved with the key-frame take the lean out (core/stance.py).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.frames import apply
 from nao_guide.core.placement import ACCEPTED
+from nao_guide.core.stance import T_level_torso, Tilt, describe
 from nao_guide.core.vision.calibration import Calibration
 
 MM_PER_PX = 0.25
@@ -34,7 +37,7 @@ GAP_FILTER = 0.006
 """Width (m) of the black-hat filter that finds the dark gaps between bars (wider than any gap)."""
 MIN_GAP_CONTRAST = 12.0
 """A gap is this much darker (grey levels, L of Lab) than the bars either side of it."""
-PITCH_SPREAD = 0.2
+PITCH_SPREAD = 0.1
 """Gaps farther from the median pitch than this share of it are not taken as gaps between two bars."""
 END_CONTRAST = 25.0
 """A bar's end: where its colour (a and b of Lab: shadows change mostly L) leaves the bar's own by this much ..."""
@@ -257,12 +260,17 @@ def _rgb(lab: np.ndarray) -> tuple[int, int, int]:
 
 def measure_bars(bgr: np.ndarray, corners: np.ndarray, calibration: Calibration,
                  T_torso_cam: np.ndarray | None = None, bars_top: float | None = None,
-                 pitch: float | None = None) -> Measurement:
+                 pitch: float | None = None, torso_tilt: Tilt | None = None) -> Measurement:
     """The bars of the instrument in `bgr`, whose four corner key-points are at `corners` (distorted px,
     far-left, near-left, far-right, near-right). `T_torso_cam`: where the camera was (default: head straight);
-    `bars_top`: the torso height of the bars' top (default: the accepted region's); `pitch`: the pitch measured
-    by hand (m), which then sets the size."""
+    `bars_top`: the height of the bars' top from the torso of the robot standing upright (default: the
+    accepted region's); `pitch`: the pitch measured by hand (m), which then sets the size; `torso_tilt`: the
+    inertial unit's angles when the picture was taken (default: upright)."""
     T_cam = T_torso_camera() if T_torso_cam is None else T_torso_cam
+    lean = "the robot upright: its lean unknown"
+    if torso_tilt is not None:  # everything below is in the level frame the table is level in
+        T_cam = T_level_torso(torso_tilt) @ T_cam
+        lean = f"the robot {describe(torso_tilt)}, by its inertial unit"
     z = ACCEPTED.nominal_height if bars_top is None else bars_top
     corners_torso = _plane_points(np.asarray(corners, float), calibration, T_cam, z)
     T_inst = _frame_axes(corners_torso)
@@ -291,7 +299,8 @@ def measure_bars(bgr: np.ndarray, corners: np.ndarray, calibration: Calibration,
     bars = []
     for c, colour in zip(centres, bar_colours, strict=True):
         bars.append((c, _bar_length(lab, seen, c, width_px, row0, colour) * step, colour))
-    scale, scale_from = 1.0, f"the bars' top {z * 1000:+.0f} mm from the torso (where the robot expects it)"
+    scale, scale_from = 1.0, (f"the bars' top {z * 1000:+.0f} mm from the torso of the upright robot ("
+                              f"{'where it expects it' if bars_top is None else 'as told'}; {lean})")
     if pitch is not None:
         scale, scale_from = pitch / (pitch_px * step), f"the pitch measured by hand, {pitch * 1000:.1f} mm"
     middle = (centres[0] + centres[-1]) / 2

@@ -95,6 +95,11 @@ def stiffness_key(joint: str) -> str:
     return f"Device/SubDeviceList/{joint}/Hardness/Actuator/Value"
 
 
+INERTIAL_KEYS = ("Device/SubDeviceList/InertialSensor/AngleX/Sensor/Value",
+                 "Device/SubDeviceList/InertialSensor/AngleY/Sensor/Value")
+"""The inertial unit's torso angles, radians: roll (AngleX) and pitch (AngleY, + leaning forward)."""
+
+
 # --- addresses ------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class RobotAddress:

@@ -32,6 +32,7 @@ import numpy as np
 
 from nao_guide.core import nao_model as nm
 from nao_guide.core.kinematics.trajectory import Trajectory, plan
+from nao_guide.core.stance import Tilt
 from nao_guide.robot.base import CameraImage, CameraTimeout, CannotConnect, ConnectionLost, RobotError, SimControls
 from nao_guide.robot.latency import LatencyMeter
 from nao_guide.robot.naoqi import names as api
@@ -250,6 +251,11 @@ class QiRobot:
         T = optical_pose(np.array(self._call("ALMotion", "getTransform", "CameraBottom", api.FRAME_TORSO, True),
                                   float).reshape(4, 4))
         return CameraImage(bgr, self._local_time(sec + usec * 1e-6, received), T)
+
+    def torso_tilt(self) -> Tilt:
+        """The inertial unit's torso angles (ALMemory's InertialSensor AngleX and AngleY)."""
+        roll, pitch = self._call("ALMemory", "getListData", list(api.INERTIAL_KEYS))
+        return float(roll), float(pitch)
 
     def _subscribe(self) -> str:
         s = self.settings

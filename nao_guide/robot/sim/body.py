@@ -30,6 +30,7 @@ BODY_RANGES: dict[str, Range] = {
     "camera_mount_mm": (0.0, 6.0, "mm"),
     "camera_mount_deg": (0.0, 3.0, "degrees"),
     "head_offset_deg": (0.0, 5.0, "degrees"),
+    "inertial_error_deg": (0.0, 3.0, "degrees"),
     "dcm_cycle_ms": (0.0, 20.0, "ms"),
     "command_latency_ms": (0.0, 200.0, "ms"),
 }
@@ -76,6 +77,11 @@ LAB_CAMERA_MOUNT_DEG = 1.5
 LAB_HEAD_OFFSET_DEG = 1.0
 """Calibration error of HeadYaw and HeadPitch that the encoders do not report, ± degrees (NAO's
 magnetic rotary encoders are zeroed at the factory to about a degree)."""
+LAB_INERTIAL_ERROR_DEG = 0.5
+"""How far NAO's inertial unit's torso angles (AngleX, AngleY) are off the truth, ± degrees per axis. Not
+published by Aldebaran: a MEMS accelerometer's offset after factory calibration is some 10 mg, 0.5°."""
+INERTIAL_NOISE_DEG = 0.05
+"""Random error of each reading of the inertial unit's angles, degrees (one standard deviation)."""
 LAB_DCM_CYCLE_MS = 10.0
 """NAOqi's DCM cycle on a V5, ms (the motor boards take a new command every cycle)."""
 LAB_DCM_CYCLE_MS_V6 = 12.0
@@ -98,6 +104,7 @@ LAB_BODY: Mapping[str, float | bool] = MappingProxyType({
     "camera_mount_mm": LAB_CAMERA_MOUNT_MM,
     "camera_mount_deg": LAB_CAMERA_MOUNT_DEG,
     "head_offset_deg": LAB_HEAD_OFFSET_DEG,
+    "inertial_error_deg": LAB_INERTIAL_ERROR_DEG,
     "dcm_cycle_ms": LAB_DCM_CYCLE_MS,
     "command_latency_ms": LAB_COMMAND_LATENCY_MS,
 })
@@ -134,6 +141,8 @@ class Body:
     """Bottom camera turned off its nominal mount by up to this, degrees per axis (seeded)."""
     head_offset_deg: float = 0.0
     """HeadYaw and HeadPitch calibration errors up to this, degrees (seeded); [robot.offsets_deg] wins."""
+    inertial_error_deg: float = 0.0
+    """The inertial unit's torso angles off by up to this, degrees per axis (seeded); 0: exact."""
     dcm_cycle_ms: float = 0.0
     """Commands reach the motors only every this many ms; 0: continuously."""
     command_latency_ms: float = 0.0

@@ -49,6 +49,8 @@ class BodyBuild:
     """Bottom camera's position error in the head frame, m."""
     camera_turn: tuple[float, float, float]
     """Bottom camera's rotation error about the head's x, y, z, radians."""
+    inertial_bias: tuple[float, float] = (0.0, 0.0)
+    """The inertial unit's error in roll and pitch, radians."""
 
 
 def _nominal_arm(side: nm.Side) -> ArmBuild:
@@ -75,9 +77,10 @@ def draw_body(body: Body, seed: int) -> BodyBuild:
         shoulder, elbow, wrist, grip = (_moved(p, link[k, j]) for j, p in enumerate(
             (nominal.shoulder, nominal.elbow, nominal.wrist, nominal.grip)))
         arms[side] = ArmBuild(shoulder, elbow, wrist, grip, nominal.beater_length + float(beater[k]))
+    imu = rng.uniform(-1.0, 1.0, 2) * math.radians(body.inertial_error_deg)  # drawn last: nothing above moves
     return BodyBuild(body, arms, (float(lean[0]), float(lean[1])),
                      (float(shift[0]), float(shift[1]), float(shift[2])),
-                     (float(turn[0]), float(turn[1]), float(turn[2])))
+                     (float(turn[0]), float(turn[1]), float(turn[2])), (float(imu[0]), float(imu[1])))
 
 
 def _moved(point: tuple[float, float, float], error: np.ndarray) -> tuple[float, float, float]:

@@ -74,7 +74,8 @@ def capture_simulated_set(folder: Path | str, scenario: Scenario | None = None,
             if not np.all(np.isfinite(corners)) or not np.all(model.inside(corners)):
                 raise ValueError(f"the instrument's corners are not all in view under '{name}': place it inside "
                                  "the accepted region for key-frames")
-            frame = KeyFrame(f"{name}.png", name, corners, "simulation", image.T_torso_camera)
+            frame = KeyFrame(f"{name}.png", name, corners, "simulation", image.T_torso_camera,
+                             torso_tilt=robot.torso_tilt())
             write_image(kset.folder, frame.image, image.bgr)
             upsert(kset, frame)
             say(f"key-frame {i}/{len(lighting)}: {name}")

@@ -8,8 +8,10 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.kinematics.trajectory import plan
+from nao_guide.core.stance import Tilt, tilt_of
 from nao_guide.robot.base import CameraImage, RobotError
 from nao_guide.robot.latency import LatencyMeter
+from nao_guide.robot.sim.body import INERTIAL_NOISE_DEG
 from nao_guide.robot.sim.camera_delivery import FrameClock
 from nao_guide.robot.sim.world import READY_POSE, Simulation, mirrored_pose
 
@@ -24,6 +26,8 @@ REST_MOVE_TIME = 1.0
 """How long the move to the safe pose takes at most, s."""
 MOVE_POLL = 0.01
 """follow_trajectory advances the world this much at a time until the move has ended, s."""
+INERTIAL_STREAM = 7
+"""The random stream of the inertial unit's noise (its bias is the body's, drawn with the seed)."""
 
 
 class SimPendingImage:
@@ -59,6 +63,7 @@ class SimRobot:
         self.stiffness = dict.fromkeys(nm.JOINTS, 1.0)
         self._frames = FrameClock(self.sim.scenario.camera, self.sim.scenario.seed)
         self._latency = LatencyMeter(0.0)
+        self._imu_noise = np.random.default_rng([self.sim.scenario.seed, INERTIAL_STREAM])
 
     # --- seeing ----------------------------------------------------------------------------------------
     def camera_image(self) -> CameraImage:
@@ -71,6 +76,15 @@ class SimRobot:
         """The next frame to be exposed, delivered [camera] latency after; the world runs on meanwhile."""
         exposure = self._frames.next_exposure(self.sim.time)
         return SimPendingImage(self.sim, exposure, exposure + self._frames.delay())
+
+    def torso_tilt(self) -> Tilt:
+        """The inertial unit's torso angles now: the true lean, off by this robot's bias and a little noise."""
+        roll, pitch = tilt_of(self.sim.true_torso_pose()[:3, :3])
+        build = self.sim.body
+        if build.body.inertial_error_deg == 0.0:  # the twin's inertial unit is exact
+            return roll, pitch
+        noise = self._imu_noise.normal(0.0, np.radians(INERTIAL_NOISE_DEG), 2)
+        return roll + build.inertial_bias[0] + float(noise[0]), pitch + build.inertial_bias[1] + float(noise[1])
 
     # --- moving --------------------------------------------------------------------------------------
     def joint_positions(self, names: list[str] | tuple[str, ...]) -> np.ndarray:

@@ -100,6 +100,9 @@ class ALMemory:
             if key == api.stiffness_key(joint):
                 with self._w.lock:
                     return True, float(self._w.robot.stiffness.get(joint, 1.0))
+        if key in api.INERTIAL_KEYS:
+            with self._w.lock:
+                return True, float(self._w.robot.torso_tilt()[api.INERTIAL_KEYS.index(key)])
         return False, None
 
     def getData(self, key: str) -> Any:
