@@ -99,3 +99,37 @@ def _reference_notes(instrument: Instrument) -> list[str]:
     """The notes of the bars an instrument's key-points are on (the outermost corners' nearest bars)."""
     xs = [instrument.corners[0, 0], instrument.corners[2, 0]]
     return [min(instrument.bars, key=lambda b: abs(abs(b.x - x) - b.width / 2)).note for x in xs]
+
+
+def test_instrument_measure_from_the_robots_camera(tmp_path: Path) -> None:
+    """`instrument measure --camera`: the robot takes a picture now (in the simulation, the children's
+    metallophone under the north lamp), the person marks two bars' corners (here `--corners`, where the
+    simulation's truth puts them: what a careful person marks), and the file is proposed; the picture and
+    where the robot was are kept with `--save`. (Under the lab's spot lamp or the overhead one the hands'
+    shadow falls across the first bar and it proposes seven: the proposal is for a person to check.)"""
+    from nao_guide.cli import main
+    from nao_guide.core.instrument import instrument_file
+    from nao_guide.core.vision.keyframe_pose import read_taken_from
+    from nao_guide.robot.sim.keyframe_capture import true_corners
+    from nao_guide.robot.sim.robot import SimRobot
+    from nao_guide.robot.sim.world import Simulation
+
+    truth = load_instrument("pentatonic-8")
+    scenario_file = tmp_path / "north.toml"
+    scenario_file.write_text(f'[lighting]\npreset = "north"\n\n[instrument]\n'
+                             f'file = "{instrument_file("pentatonic-8")}"\n')
+    sim = Simulation(with_overrides(default_scenario(), lighting__preset="north",
+                                    instrument__file=instrument_file("pentatonic-8")))
+    try:
+        corners = true_corners(sim, SimRobot(sim).camera_image())
+    finally:
+        sim.close()
+    out = tmp_path / "ours.toml"
+    assert main(["instrument", "measure", "--camera", "--scenario", str(scenario_file), "--save", str(tmp_path / "pic"),
+                 "--corners", " ".join(f"{u:.1f},{v:.1f}" for u, v in corners), "-o", str(out)]) == 0
+    measured = load_instrument(out)
+    assert len(measured.bars) == len(truth.bars)
+    assert abs((measured.bars[1].x - measured.bars[0].x) - (truth.bars[1].x - truth.bars[0].x)) <= 0.001
+    taken = read_taken_from(tmp_path / "pic" / "measure.png")
+    assert taken.T_torso_camera is not None and taken.torso_tilt is not None
+    assert main(["instrument", "measure", "--corners", "1,1 1,9 9,1 9,9"]) == 2  # neither --set nor --camera

@@ -99,6 +99,25 @@ def test_the_annotation_screen_marks_four_corners_with_mouse_and_keys():
     assert corners[3, 1] - corners[2, 1] < -100
 
 
+def test_the_annotator_names_the_instruments_reference_bars():
+    """The corners to mark are the outer ones of the instrument's [keypoints] bars, not always the red E bars;
+    for an instrument being measured, any two bars far apart."""
+    from nao_guide.commands.keyframes_annotate import corner_hints
+    from nao_guide.core.instrument import load_instrument
+
+    assert "E5 bar" in corner_hints(load_instrument())["far-left"]
+    hints = corner_hints(load_instrument("pentatonic-8"))
+    assert "D5 bar" in hints["near-left"] and "D6 bar" in hints["far-right"]
+    assert "tell apart" in corner_hints(None)["far-left"]
+
+    async def run() -> str:
+        app = AnnotateApp(np.full((480, 640, 3), 90, np.uint8), "x.png", load_instrument("fifteen-bar"))
+        async with app.run_test(size=(140, 40)):
+            return str(app.query_one("#status").render())
+
+    assert "F5 bar" in asyncio.run(run())
+
+
 def test_parse_corners():
     np.testing.assert_allclose(parse_corners("1,2 3,4;5,6 7.5,8"), [[1, 2], [3, 4], [5, 6], [7.5, 8]])
     with pytest.raises(ValueError, match="u,v"):

@@ -3,6 +3,7 @@
     nao-guide instrument list                      # the shipped instruments (and $NAO_GUIDE_INSTRUMENT's)
     nao-guide instrument check my_metallophone.toml
     nao-guide instrument measure --set keyframes/mine -o my_metallophone.toml   # a file proposed from pictures
+    nao-guide instrument measure --camera --robot tcp://nao.local:9559 -o mine.toml   # from a picture taken now
 
 `check` reads an instrument file (a mistake names the line and the fix), then says what the robot would do
 with it: its bars, whether its key-points stay in the camera's picture and the arms reach every bar where
@@ -18,6 +19,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from nao_guide.commands.common import INSTRUMENT_ENV
+from nao_guide.commands.instrument_measure import register_measure
 
 if TYPE_CHECKING:
     from nao_guide.commands.common import Subparsers
@@ -85,49 +87,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0 if fit.fits else 1
 
 
-def _cmd_measure(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from nao_guide.core.atomic import write_text_atomic
-    from nao_guide.core.instrument_draft import draft_text
-    from nao_guide.core.vision.keyframes import load_keyframe_set
-    from nao_guide.core.vision.measure import CannotMeasure, combine, measure_bars
-
-    kset = load_keyframe_set(args.set)
-    wanted = {Path(i).name for i in args.images}
-    frames = [f for f in kset.frames if not wanted or f.image in wanted or f.lighting in wanted]
-    if not frames:
-        print(f"nao-guide instrument measure: no key-frame {', '.join(sorted(wanted))} in {kset.folder}; it has "
-              f"{', '.join(f.image for f in kset.frames)}", file=sys.stderr)
-        return 2
-    pitch = args.pitch_mm / 1000 if args.pitch_mm else None
-    top = args.bars_top_mm / 1000 if args.bars_top_mm is not None else None
-    done, used = [], []
-    for f in frames:
-        try:
-            m = measure_bars(kset.read_image(f), f.corners, kset.calibration, f.T_torso_camera, top, pitch,
-                             f.torso_tilt)
-        except CannotMeasure as exc:
-            print(f"  {f.image}: {exc}", file=sys.stderr)
-            continue
-        print(f"  {f.image}: {len(m.bars)} bars, {m.pitch * 1000:.1f} mm apart", file=sys.stderr)
-        done.append(m)
-        used.append(f.image)
-    if not done:
-        print("nao-guide instrument measure: no key-frame showed the bars well enough -- take one in brighter "
-              "light with the whole instrument in view", file=sys.stderr)
-        return 1
-    m = combine(done)
-    text = draft_text(m, f"{kset.folder} ({', '.join(used)})", args.name or "")
-    if args.output:
-        write_text_atomic(Path(args.output), text)
-        print(f"{len(m.bars)} bars, {m.pitch * 1000:.1f} mm apart, {m.width * 1000:.1f} mm wide: proposed in "
-              f"{args.output} -- name the notes, check the sizes, then `nao-guide instrument check {args.output}`")
-    else:
-        print(text, end="")
-    return 0
-
-
 def register(sub: Subparsers) -> None:
     p = sub.add_parser("instrument", help="the metallophones: list the shipped ones, check an instrument file")
     p_sub = p.add_subparsers(dest="instrument_command", required=True)
@@ -138,14 +97,4 @@ def register(sub: Subparsers) -> None:
                            "has every bar in reach and every key-point in view)")
     chk.add_argument("file", metavar="FILE", help="an instrument file (TOML) or a shipped one's name")
     chk.set_defaults(handler=_cmd_check)
-    mea = p_sub.add_parser("measure", help="propose an instrument file from key-frames with their corners marked: "
-                           "bar count, pitch, widths, lengths, colours measured in the pictures")
-    mea.add_argument("images", metavar="IMAGE", nargs="*", help="key-frames of the set to measure (file or light "
-                     "names; default: all of them, each size the median over those that agree)")
-    mea.add_argument("--set", required=True, metavar="SET", help="the key-frame set (folder or name) they are in")
-    mea.add_argument("-o", "--output", metavar="FILE.toml", help="write the proposal here (default: print it)")
-    mea.add_argument("--name", help="the instrument's name in the file")
-    mea.add_argument("--pitch-mm", type=float, metavar="MM", help="the pitch measured with a ruler: sets the size")
-    mea.add_argument("--bars-top-mm", type=float, metavar="MM", help="the bars' top above (+) or below (-) the "
-                     "torso, if known (default: where the robot expects it, -20)")
-    mea.set_defaults(handler=_cmd_measure)
+    register_measure(p_sub)

@@ -172,7 +172,7 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     else:
         from nao_guide.commands.keyframes_annotate import annotate_interactively
 
-        picked = annotate_interactively(bgr, image_path.name)
+        picked = annotate_interactively(bgr, image_path.name, instrument_from_args(args))
         if picked is None:
             print("nothing saved", file=sys.stderr)
             return 1

@@ -19,14 +19,27 @@ from textual.containers import Horizontal
 from textual.widget import Widget
 from textual.widgets import Footer, Static
 
+from nao_guide.core.instrument import Instrument
 from nao_guide.core.vision.keyframes import CORNER_ORDER
 
-HINTS = {
-    "far-left": "the far outer corner of the LEFT red E bar (away from the robot, on its left)",
-    "near-left": "the near outer corner of the LEFT red E bar (toward the robot)",
-    "far-right": "the far outer corner of the RIGHT red E bar",
-    "near-right": "the near outer corner of the RIGHT red E bar",
-}
+UNKNOWN_BARS = ("a bar near the left end that you can tell apart", "one near the right end")
+"""What to mark on an instrument not described yet (`instrument measure`): any two bars far apart."""
+
+
+def corner_hints(instrument: Instrument | None = None) -> dict[str, str]:
+    """What to mark for each corner: the outer corners of the instrument's two reference bars (its
+    [keypoints]), or of two bars far apart on an instrument that has no file yet."""
+    if instrument is None:
+        left, right = UNKNOWN_BARS
+    else:
+        bars = instrument.reference_bars()
+        left, right = (f"the {b.note} bar" for b in bars)
+    return {
+        "far-left": f"the far outer corner of {left} (away from the robot, on its left)",
+        "near-left": f"the near outer corner of {left} (toward the robot)",
+        "far-right": f"the far outer corner of {right}",
+        "near-right": f"the near outer corner of {right}",
+    }
 MARK_COLOURS = ("#ff4040", "#40ff40", "#40a0ff", "#ffd040")
 ZOOM_RADIUS = 10
 """The magnified patch shows this many pixels either side of the cursor."""
@@ -131,10 +144,11 @@ class AnnotateApp(App[np.ndarray | None]):
         Binding("s", "save", "save"), Binding("q,escape", "quit_unsaved", "quit"),
     ]
 
-    def __init__(self, bgr: np.ndarray, name: str = "") -> None:
+    def __init__(self, bgr: np.ndarray, name: str = "", instrument: Instrument | None = None) -> None:
         super().__init__()
         self.bgr = bgr
         self.image_name = name
+        self.hints = corner_hints(instrument)
         h, w = bgr.shape[:2]
         self.cursor = np.array([w / 2, h / 2])
         self.corners: list[tuple[float, float]] = []
@@ -154,7 +168,7 @@ class AnnotateApp(App[np.ndarray | None]):
     def _refresh(self) -> None:
         if len(self.corners) < 4:
             name = CORNER_ORDER[len(self.corners)]
-            what = f"mark {len(self.corners) + 1}/4, {name}: {HINTS[name]}"
+            what = f"mark {len(self.corners) + 1}/4, {name}: {self.hints[name]}"
         else:
             what = "all four marked: S to save, Backspace to redo the last"
         u, v = self.cursor
@@ -192,6 +206,7 @@ class AnnotateApp(App[np.ndarray | None]):
         self.exit(None)
 
 
-def annotate_interactively(bgr: np.ndarray, name: str = "") -> np.ndarray | None:
-    """Run the screen; the four corners, or None when the person left without saving."""
-    return AnnotateApp(bgr, name).run()
+def annotate_interactively(bgr: np.ndarray, name: str = "", instrument: Instrument | None = None) -> np.ndarray | None:
+    """Run the screen; the four corners, or None when the person left without saving. `instrument`: the one
+    in the picture (its reference bars are named), None for one not described yet."""
+    return AnnotateApp(bgr, name, instrument).run()

@@ -167,6 +167,12 @@ class Instrument:
         }
         return hashlib.sha256(json.dumps(facts, sort_keys=True).encode()).hexdigest()[:16]
 
+    def reference_bars(self) -> tuple[Bar, Bar]:
+        """The bars the left and right corner key-points are the outer corners of (or nearest to)."""
+        left, right = (min(self.bars, key=lambda b: abs(b.x - side * b.width / 2 - x))
+                       for side, x in ((1, self.corners[0, 0]), (-1, self.corners[2, 0])))
+        return left, right
+
     def lacks(self, notes: list[str] | tuple[str, ...]) -> list[str]:
         """The notes of `notes` this instrument has no bar for, in order, each once."""
         have = set(self.notes)

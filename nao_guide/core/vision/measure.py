@@ -159,14 +159,16 @@ def _regular(gaps: np.ndarray) -> tuple[np.ndarray, float]:
     if len(gaps) < 2:
         raise CannotMeasure("fewer than two gaps between bars are seen: take the picture in brighter light")
     pitch = float(np.median(np.diff(gaps)))
-    best: list[float] = []
-    run = [gaps[0]]
-    for g in gaps[1:]:
-        if abs(g - run[-1] - pitch) <= PITCH_SPREAD * pitch:
-            run.append(g)
-        else:
-            best, run = max(best, run, key=len), [g]
-    best = max(best, run, key=len)
+
+    def run_from(start: float) -> list[float]:  # a shadow's edge between two gaps is stepped over
+        run = [start]
+        while True:
+            after = gaps[np.abs(gaps - run[-1] - pitch) <= PITCH_SPREAD * pitch]
+            if not len(after):
+                return run
+            run.append(float(after[np.argmin(np.abs(after - run[-1] - pitch))]))
+
+    best = max((run_from(float(g)) for g in gaps), key=len)
     if len(best) < 2:
         raise CannotMeasure("the gaps between the bars are not evenly spaced: is it one row of equal bars?")
     return np.array(best), float(np.polyfit(np.arange(len(best)), best, 1)[0])
