@@ -108,6 +108,8 @@ class Outcome:
     camera_error_mm: float = math.nan
     """Centre error in the frame of the true camera: the detector's own error, without the camera's pose on the
     head (which the robot only knows from its encoders and the nominal mount)."""
+    camera_yaw_deg: float = math.nan
+    """The instrument's turn about its own normal, seen from the true camera: the detector's own yaw error."""
 
 
 @dataclass
@@ -118,16 +120,18 @@ class _Record:
     track_modes: list[str] = field(default_factory=list)
 
 
-def _errors(det: Detection, T_true: np.ndarray, T_camera_true: np.ndarray) -> tuple[float, float, float]:
-    """Centre error (mm) and yaw error (degrees) in the torso frame, and centre error (mm) from the true
-    camera."""
+def _errors(det: Detection, T_true: np.ndarray, T_camera_true: np.ndarray) -> tuple[float, float, float, float]:
+    """Centre error (mm) and yaw error (degrees) in the torso frame, and centre error (mm) and turn about the
+    instrument's normal (degrees) from the true camera."""
     if not det.found or det.T_torso_instrument is None or det.T_camera_instrument is None:
-        return math.nan, math.nan, math.nan
+        return math.nan, math.nan, math.nan, math.nan
     err = float(np.linalg.norm(det.T_torso_instrument[:3, 3] - T_true[:3, 3])) * 1000
     dyaw = planar_yaw(det.T_torso_instrument) - planar_yaw(T_true)
-    in_camera = np.linalg.solve(T_camera_true, T_true)[:3, 3]
-    cam_err = float(np.linalg.norm(det.T_camera_instrument[:3, 3] - in_camera)) * 1000
-    return err, abs(math.degrees(math.atan2(math.sin(dyaw), math.cos(dyaw)))), cam_err
+    in_camera = np.linalg.solve(T_camera_true, T_true)
+    cam_err = float(np.linalg.norm(det.T_camera_instrument[:3, 3] - in_camera[:3, 3])) * 1000
+    turn = in_camera[:3, :3].T @ det.T_camera_instrument[:3, :3]  # the error in the instrument's own frame
+    cam_yaw = abs(math.degrees(math.atan2(turn[1, 0], turn[0, 0])))
+    return err, abs(math.degrees(math.atan2(math.sin(dyaw), math.cos(dyaw)))), cam_err, cam_yaw
 
 
 def _timed(detector: InstrumentDetector, truth: tuple[np.ndarray, np.ndarray], run: Callable[[CameraImage], Detection],
@@ -139,9 +143,9 @@ def _timed(detector: InstrumentDetector, truth: tuple[np.ndarray, np.ndarray], r
     det = run(frame)
     wall = time.perf_counter() - t0 - (detector.preparation_s - before)
     cpu = time.thread_time() - c0 - (detector.preparation_cpu_s - before_cpu)
-    err, yaw, cam_err = _errors(det, *truth)
+    err, yaw, cam_err, cam_yaw = _errors(det, *truth)
     return Outcome(det.found, err, yaw, cpu * 1000, "" if det.found else str(det.reason), det.quality.keyframe,
-                   det.quality.inliers, wall * 1000, det.message, cam_err), det
+                   det.quality.inliers, wall * 1000, det.message, cam_err, cam_yaw), det
 
 
 def _sample_pose(rng: np.random.Generator, region: str, c: Conditions, z: float) -> np.ndarray:
@@ -209,7 +213,8 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
         "position_error_mm": _stats([o.error_mm for o in found]),
         "camera_frame": {"success_rate": share(lambda o: o.camera_error_mm < SUCCESS_MM),
                          "within_5mm_rate": share(lambda o: o.camera_error_mm < CLOSE_MM),
-                         "position_error_mm": _stats([o.camera_error_mm for o in found])},
+                         "position_error_mm": _stats([o.camera_error_mm for o in found]),
+                         "yaw_error_deg": _stats([o.camera_yaw_deg for o in found])},
         "yaw_error_deg": _stats([o.yaw_deg for o in found]),
         "detect_ms": _stats([o.ms for o, _ in in_view]),
         "track_ms": _stats([o.ms for o in track]) if track else _stats([o.ms for o, _ in in_view]),
@@ -276,6 +281,7 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
         "position_error_mm": _stats([o.error_mm for o in rec.track if o.found]),
         "yaw_error_deg": _stats([o.yaw_deg for o in rec.track if o.found]),
         "camera_frame_position_error_mm": _stats([o.camera_error_mm for o in rec.track if o.found]),
+        "camera_frame_yaw_error_deg": _stats([o.camera_yaw_deg for o in rec.track if o.found]),
     }
     for key in ("baseline", "single_keyframe", "baseline_single_keyframe"):
         summary = _summary(rec.outcomes[key], rec.trials, None)
