@@ -74,7 +74,7 @@ def test_pose_matches_the_truth_within_two_millimetres(world, ours, label, T, pr
     det = ours.detect(frame_at(world, T, preset))
     err_mm, yaw_deg = errors(det, T)
     assert err_mm < 2.0 and yaw_deg < 0.5, (label, err_mm, yaw_deg, det.quality)
-    assert det.quality.inliers >= 40 and det.quality.rms_px < 1.0
+    assert det.quality.inliers >= 25 and det.quality.rms_px < 1.0  # the first look's 2/5 picture has fewer
     assert det.keypoints_px is not None and det.keypoints_px.shape == (5, 2)
 
 
@@ -213,3 +213,30 @@ def test_the_thesis_solver_gives_no_pose_for_key_points_a_degenerate_homography_
     v5 = thesis_calibration("v5")
     assert pose_from_keypoints(keypoints, np.tile([[320.0, 240.0]], (len(keypoints), 1)), v5) is None
     assert pose_from_keypoints(keypoints, np.array([[1e6 * i, 0.0] for i in range(len(keypoints))]), v5) is None
+
+
+def test_a_first_look_at_a_smaller_picture_then_the_full_one_when_it_finds_nothing(world, kset, cache, monkeypatch):
+    """The first look detects the frame's features at `quick_scale` (matched against the key-frames' at the
+    full scale: SIFT is scale-invariant); only if it finds nothing is the full-scale picture searched."""
+    from dataclasses import replace
+
+    import nao_guide.core.vision.detector as detector_module
+
+    scales: list[float] = []
+    extract = detector_module.extract
+
+    def recording(image, config, mask=None):
+        scales.append(config.scale)
+        return extract(image, config, mask)
+
+    monkeypatch.setattr(detector_module, "extract", recording)
+    T = instrument_pose(ACCEPTED.nominal_x, 0.004, Z, math.radians(3))
+    frame = frame_at(world, T, "north")
+    full = PIPELINES["ours"].features.scale
+    for quick, looks in ((0.4, [0.4]), (0.05, [0.05, full])):  # a 32x24 picture holds too few features
+        config = replace(PIPELINES["ours"], quick_scale=quick)
+        scales.clear()
+        det = InstrumentDetector.from_set(kset, TWIN_CAMERA, config, cache_dir=cache).detect(frame)
+        err_mm, yaw_deg = errors(det, T)
+        assert err_mm < 2.0 and yaw_deg < 0.5, (quick, err_mm, yaw_deg)
+        assert scales[-len(looks):] == looks

@@ -2,7 +2,8 @@
 
 Two pipelines, chosen by name (`PIPELINES`), measured side by side by `nao-guide bench vision`:
 
-- **ours**: grey levels stretched and equalised (CLAHE); SIFT at 3/4 size; key-frame features only on the
+- **ours**: grey levels stretched and equalised (CLAHE); SIFT at 2/5 size first, at 3/4 size only when that
+  finds nothing (the key-frames' at 3/4 size either way); key-frame features only on the
   bars, each placed on the instrument plane through the key-frame's annotated corners; the six key-frames
   taken in the most similar light matched at once (then all of them, if that was not convincing), Lowe's
   ratio test; RANSAC homography from the plane to the undistorted image, refused when it is not a rigid
@@ -96,8 +97,9 @@ class InstrumentDetector:
         self.references = [r for r in self.references if r.image != image]
 
     # --- one frame ---------------------------------------------------------------------------------------
-    def features(self, frame: CameraFrame) -> tuple[Features, Detection | None]:
-        """The frame's features, or a Detection saying why the frame cannot be used."""
+    def features(self, frame: CameraFrame, scale: float | None = None) -> tuple[Features, Detection | None]:
+        """The frame's features (detected at `scale`, default the pipeline's), or a Detection saying why the
+        frame cannot be used."""
         t0 = time.perf_counter()
         h, w = frame.bgr.shape[:2]
         cal = self.calibration
@@ -110,14 +112,24 @@ class InstrumentDetector:
         if problem:
             reason = Reason.TOO_DARK if "dark" in problem else Reason.TOO_BRIGHT
             return Features.empty(self.config.features), not_found(frame, reason, problem, t0)
-        return extract(prepare(gray, self.config.preprocessing), self.config.features), None
+        config = self.config.features if scale is None else replace(self.config.features, scale=scale)
+        return extract(prepare(gray, self.config.preprocessing), config), None
 
     def detect(self, frame: CameraFrame) -> Detection:
         t0 = time.perf_counter()
+        cfg = self.config
+        if cfg.quick_scale:  # a first look at the smaller picture; the full one only if it finds nothing
+            feats, refused = self.features(frame, cfg.quick_scale)
+            if refused is not None:
+                return refused
+            if len(feats) >= cfg.min_matches:
+                quick = replace(cfg, confident_inliers=cfg.quick_confident_inliers)
+                det = self._conclude(frame, feats, self._search(frame, feats, quick), t0)
+                if det.found:
+                    return det
         feats, refused = self.features(frame)
         if refused is not None:
             return refused
-        cfg = self.config
         if len(feats) < cfg.min_matches:
             return not_found(frame, Reason.TOO_FEW_MATCHES, f"only {len(feats)} features in the whole image: "
                              "is the lens covered or the instrument missing?", t0)
@@ -203,8 +215,8 @@ class InstrumentDetector:
         a = appearance(frame.bgr)
         return sorted(self.references, key=lambda r: float(np.linalg.norm(r.appearance - a)))
 
-    def _search(self, frame: CameraFrame, feats: Features) -> Candidate | None:
-        cfg = self.config
+    def _search(self, frame: CameraFrame, feats: Features, config: PipelineConfig | None = None) -> Candidate | None:
+        cfg = config or self.config
         if cfg.keyframe_search == "most_matches":
             return most_matches(self.references, feats, cfg)
         return best_candidate(pools_of(self._order(frame), cfg), feats, self.calibration.undistort(feats.points),

@@ -24,6 +24,13 @@ class PipelineConfig:
     name: str
     preprocessing: Preprocessing = "clahe"
     features: FeatureConfig = field(default_factory=lambda: FeatureConfig(scale=0.75))
+    quick_scale: float = 0.4
+    """A first look at the frame's features detected at this scale (SIFT is scale-invariant: they match the
+    key-frames' at `features.scale`), and the full scale only if that finds nothing; 0: no first look. A
+    two-fifths picture costs a third of the three-quarter one, and its coarser features hold up in grain and
+    blur: in the lab it finds the instrument in more frames than the full scale alone (README)."""
+    quick_confident_inliers: int = 40
+    """The first look's search stops at a pool with this many inliers (its smaller picture has fewer)."""
     mask_keyframes: bool = True
     """Key-frame features only on the bars' top faces (on the plane the pose is solved for)."""
     pose: PoseMethod = "inliers"
@@ -69,13 +76,14 @@ class PipelineConfig:
 OURS = PipelineConfig("ours")
 THESIS = PipelineConfig(
     "thesis", preprocessing="thesis_edges", features=FeatureConfig("sift", sift_contrast=0.04, ratio=0.6),
-    mask_keyframes=False, pose="keypoints", keyframe_search="most_matches", min_matches=25, ransac_px=5.0,
-    min_inliers=4, checks=False,
+    quick_scale=0.0, mask_keyframes=False, pose="keypoints", keyframe_search="most_matches", min_matches=25,
+    ransac_px=5.0, min_inliers=4, checks=False,
 )
 ORB = replace(OURS, name="orb", features=FeatureConfig("orb", max_features=ORB_FEATURES, ratio=0.8))
 FULL_SIZE = replace(OURS, name="ours_full_size", features=FeatureConfig(scale=1.0))
+ONE_SCALE = replace(OURS, name="ours_one_scale", quick_scale=0.0)
 PIPELINES: dict[str, PipelineConfig] = {"ours": OURS, "thesis": THESIS, "orb": ORB,
                                         "ours_keypoints": replace(OURS, name="ours_keypoints", pose="keypoints"),
                                         "ours_gray": replace(OURS, name="ours_gray", preprocessing="gray"),
-                                        "ours_full_size": FULL_SIZE}
+                                        "ours_full_size": FULL_SIZE, "ours_one_scale": ONE_SCALE}
 """Selectable pipelines (`--pipeline NAME`): ours, the thesis' baseline, and variants that change one step."""
