@@ -123,7 +123,8 @@ class InstrumentDetector:
             if refused is not None:
                 return refused
             if len(feats) >= cfg.min_matches:
-                quick = replace(cfg, confident_inliers=cfg.quick_confident_inliers)
+                quick = replace(cfg, confident_inliers=cfg.quick_confident_inliers,
+                                ransac_iterations=cfg.quick_ransac_iterations)
                 det = self._conclude(frame, feats, self._search(frame, feats, quick), t0)
                 if det.found:
                     return det

@@ -40,6 +40,10 @@ class PipelineConfig:
     one, the lit bars another), then, if that was not convincing, the whole set; "single": one key-frame at a
     time in that order, keeping the best; "most_matches": the thesis, the key-frame with most good matches."""
     pool_size: int = 6
+    ransac_iterations: int = 2000
+    """Most RANSAC iterations of a pooled search (OpenCV's default)."""
+    quick_ransac_iterations: int = 1000
+    """The same for the first look: when its fewer, coarser matches need more, the full look follows."""
     ransac_rounds: int = 3
     """RANSAC reruns without a non-rigid consensus (see `rigid_homography`)."""
     wide_search: bool = True

@@ -21,9 +21,9 @@ RIGID_TOLERANCE = 0.1
 """A homography's two plane axes must have lengths within 10 % and be within about 6 degrees of square."""
 MIN_HOMOGRAPHY_POINTS = 4
 """A homography needs four point pairs."""
-RANSAC_MAX_ITERS = 2000
 RANSAC_CONFIDENCE = 0.999
-"""RANSAC of the pooled search: OpenCV's defaults (2000, 0.995) with a surer stop."""
+"""RANSAC of the pooled search stops this sure (OpenCV's default 0.995), or at the pipeline's
+`ransac_iterations`."""
 
 
 @dataclass
@@ -126,7 +126,7 @@ def pooled_candidate(pool: list[Reference], feats: Features, ideal: np.ndarray, 
         if len(idx) < max(cfg.min_matches, MIN_HOMOGRAPHY_POINTS):
             return empty
         H, inl = cv2.findHomography(xy_all[q[idx]], ideal[t[idx]], cv2.RANSAC, cfg.ransac_px,
-                                    maxIters=RANSAC_MAX_ITERS, confidence=RANSAC_CONFIDENCE)
+                                    maxIters=cfg.ransac_iterations, confidence=RANSAC_CONFIDENCE)
         if H is None or inl is None:
             return empty
         m = idx[inl.ravel().astype(bool)]
