@@ -159,7 +159,8 @@ def test_bench_vision_prints_the_issue_keys(tmp_path):
                     "track_ms", "by_lighting", "camera_frame"):
             assert key in block, key
         assert set(block["position_error_mm"]) == {"median", "p95"}
-        assert set(block["camera_frame"]) == {"success_rate", "within_5mm_rate", "position_error_mm", "yaw_error_deg"}
+        assert set(block["camera_frame"]) == {"success_rate", "within_5mm_rate", "position_error_mm", "yaw_error_deg",
+                                              "by_lighting"}
     assert data["pipeline"] == "ours" and data["baseline"]["pipeline"] == "thesis"
     assert data["keyframe_count"] == 10 and data["single_keyframe"]["keyframe_count"] == 1
     assert data["detect_ms"]["median"] > 0 and data["tracking"]["frames"] >= 0

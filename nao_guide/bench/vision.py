@@ -197,8 +197,8 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
     def rate(items: list[tuple[Outcome, Trial]]) -> float | None:
         return round(sum(ok(o) for o, _ in items) / len(items), 4) if items else None
 
-    def share(close: Callable[[Outcome], bool]) -> float | None:
-        return round(sum(o.found and close(o) for o, _ in in_view) / len(in_view), 4) if in_view else None
+    def share(close: Callable[[Outcome], bool], items: list[tuple[Outcome, Trial]] = in_view) -> float | None:
+        return round(sum(o.found and close(o) for o, _ in items) / len(items), 4) if items else None
 
     found = [o for o, _ in in_view if o.found]
     reasons: dict[str, int] = {}
@@ -214,7 +214,10 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
         "camera_frame": {"success_rate": share(lambda o: o.camera_error_mm < SUCCESS_MM),
                          "within_5mm_rate": share(lambda o: o.camera_error_mm < CLOSE_MM),
                          "position_error_mm": _stats([o.camera_error_mm for o in found]),
-                         "yaw_error_deg": _stats([o.camera_yaw_deg for o in found])},
+                         "yaw_error_deg": _stats([o.camera_yaw_deg for o in found]),
+                         "by_lighting": {p: share(lambda o: o.camera_error_mm < CLOSE_MM,
+                                                  [(o, t) for o, t in in_view if t.lighting == p])
+                                         for p in BENCH_PRESETS}},
         "yaw_error_deg": _stats([o.yaw_deg for o in found]),
         "detect_ms": _stats([o.ms for o, _ in in_view]),
         "track_ms": _stats([o.ms for o in track]) if track else _stats([o.ms for o, _ in in_view]),
