@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from nao_guide.core.nao_model import Side
+    from nao_guide.core.stance import Tilt
     from nao_guide.guide import GuideEvent
     from nao_guide.robot.base import CameraImage, PendingImage, Robot, SimControls
 
@@ -146,7 +147,7 @@ class RealTime:
     def request_image(self) -> PendingImage:
         return self._robot.request_image()
 
-    def torso_tilt(self) -> tuple[float, float]:
+    def torso_tilt(self) -> Tilt:
         return self._robot.torso_tilt()
 
     def joint_positions(self, names: Any) -> np.ndarray:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from nao_guide.core.vision.calibration import Calibration
     from nao_guide.core.vision.measure import Measurement
+    from nao_guide.robot.sim.scenario import Scenario
 
 SETTLE_S = 1.0
 """The robot stands this long before the picture: a sway from its last move dies down."""
@@ -65,8 +66,9 @@ def _bars_top(args: argparse.Namespace) -> float | None:
     return args.bars_top_mm / 1000 if args.bars_top_mm is not None else None
 
 
-def _calibration(args: argparse.Namespace, simulated: bool) -> Calibration | None:
-    """--calibration, else --set's, else in the simulation its robot's own (`nao-guide calibrate` there)."""
+def _calibration(args: argparse.Namespace, scenario: Scenario | None) -> Calibration | None:
+    """--calibration, else --set's, else in the simulation (`scenario`) its robot's own (`nao-guide calibrate`
+    there)."""
     from nao_guide.core.vision.calibration import load_calibration
     from nao_guide.core.vision.keyframes import load_keyframe_set
 
@@ -74,11 +76,10 @@ def _calibration(args: argparse.Namespace, simulated: bool) -> Calibration | Non
         return load_calibration(args.calibration)
     if args.set:
         return load_keyframe_set(args.set).calibration
-    if simulated:
-        from nao_guide.commands.common import scenario_from_args
+    if scenario is not None:
         from nao_guide.robot.sim.self_calibration import robot_calibration
 
-        return robot_calibration(scenario_from_args(args))
+        return robot_calibration(scenario)
     return None
 
 
@@ -93,8 +94,8 @@ def _from_camera(args: argparse.Namespace) -> tuple[list[Measurement], list[str]
     from nao_guide.robot.connect import is_simulation, robot_session
 
     url = robot_url_from_args(args)
-    simulated = is_simulation(url)
-    calibration = _calibration(args, simulated)
+    scenario = scenario_from_args(args) if is_simulation(url) else None
+    calibration = _calibration(args, scenario)
     if calibration is None:
         return _err("give the camera's calibration with --calibration FILE.yaml (`nao-guide calibrate` makes it) "
                     "or --set SET (its key-frames' calibration)")
@@ -102,7 +103,7 @@ def _from_camera(args: argparse.Namespace) -> tuple[list[Measurement], list[str]
         corners = parse_corners(args.corners) if args.corners else None
     except ValueError as exc:
         return _err(str(exc))
-    with robot_session(url, scenario_from_args(args) if simulated else None) as robot:
+    with robot_session(url, scenario) as robot:
         robot.wait_until(robot.time() + SETTLE_S)  # the body still, the camera's exposure settled
         for _ in range(SETTLE_FRAMES):
             image = robot.camera_image()

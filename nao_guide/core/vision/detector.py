@@ -97,40 +97,44 @@ class InstrumentDetector:
         self.references = [r for r in self.references if r.image != image]
 
     # --- one frame ---------------------------------------------------------------------------------------
-    def features(self, frame: CameraFrame, scale: float | None = None) -> tuple[Features, Detection | None]:
-        """The frame's features (detected at `scale`, default the pipeline's), or a Detection saying why the
-        frame cannot be used."""
+    def prepared(self, frame: CameraFrame) -> tuple[np.ndarray | None, Detection | None]:
+        """The frame's grey image prepared for features (once per detection, whatever the scales looked at),
+        or a Detection saying why the frame cannot be used."""
         t0 = time.perf_counter()
         h, w = frame.bgr.shape[:2]
         cal = self.calibration
         if (w, h) != cal.size:
-            return Features.empty(self.config.features), not_found(
+            return None, not_found(
                 frame, Reason.WRONG_SIZE, f"the camera image is {w}x{h} but the calibration is for "
                 f"{cal.width}x{cal.height}: set the camera to {cal.width}x{cal.height} or calibrate at this size", t0)
         gray = to_gray(frame.bgr)
         problem = exposure(gray, seen=True).problem()
         if problem:
             reason = Reason.TOO_DARK if "dark" in problem else Reason.TOO_BRIGHT
-            return Features.empty(self.config.features), not_found(frame, reason, problem, t0)
+            return None, not_found(frame, reason, problem, t0)
+        return prepare(gray, self.config.preprocessing), None
+
+    def features(self, image: np.ndarray, scale: float | None = None) -> Features:
+        """The features of a prepared image, detected at `scale` (default the pipeline's)."""
         config = self.config.features if scale is None else replace(self.config.features, scale=scale)
-        return extract(prepare(gray, self.config.preprocessing), config), None
+        return extract(image, config)
 
     def detect(self, frame: CameraFrame) -> Detection:
         t0 = time.perf_counter()
         cfg = self.config
+        image, refused = self.prepared(frame)
+        if image is None:
+            assert refused is not None
+            return refused
         if cfg.quick_scale:  # a first look at the smaller picture; the full one only if it finds nothing
-            feats, refused = self.features(frame, cfg.quick_scale)
-            if refused is not None:
-                return refused
+            feats = self.features(image, cfg.quick_scale)
             if len(feats) >= cfg.min_matches:
                 quick = replace(cfg, confident_inliers=cfg.quick_confident_inliers,
                                 ransac_iterations=cfg.quick_ransac_iterations)
                 det = self._conclude(frame, feats, self._search(frame, feats, quick), t0)
                 if det.found:
                     return det
-        feats, refused = self.features(frame)
-        if refused is not None:
-            return refused
+        feats = self.features(image)
         if len(feats) < cfg.min_matches:
             return not_found(frame, Reason.TOO_FEW_MATCHES, f"only {len(feats)} features in the whole image: "
                              "is the lens covered or the instrument missing?", t0)
