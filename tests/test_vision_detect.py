@@ -40,10 +40,22 @@ def ours(kset, cache):
     return detector
 
 
+def new_world() -> tuple[Simulation, SimRobot]:
+    sim = Simulation(with_overrides(default_scenario("twin"), scene__count=8, seed=3))
+    return sim, SimRobot(sim)
+
+
 @pytest.fixture(scope="module")
 def world():
-    sim = Simulation(with_overrides(default_scenario("twin"), scene__count=8, seed=3))
-    robot = SimRobot(sim)
+    sim, robot = new_world()
+    yield sim, robot
+    robot.close()
+
+
+@pytest.fixture
+def own_world():
+    """A world of the test's own: its camera's noise does not depend on which tests rendered frames before."""
+    sim, robot = new_world()
     yield sim, robot
     robot.close()
 
@@ -180,7 +192,8 @@ def test_tracking_falls_back_to_detection_when_the_instrument_is_taken_away_and_
     assert errors(back, T)[0] < 2.0
 
 
-def test_a_new_light_is_learned_as_a_key_frame_and_helps(world, kset, cache, tmp_path):
+def test_a_new_light_is_learned_as_a_key_frame_and_helps(own_world, kset, cache, tmp_path):
+    world = own_world
     detector = InstrumentDetector.from_set(kset.only("overhead"), TWIN_CAMERA, cache_dir=cache)
     learner = KeyFrameLearner(detector, tmp_path / "learned")
     sim, robot = world

@@ -119,14 +119,16 @@ class InstrumentDetector:
         config = self.config.features if scale is None else replace(self.config.features, scale=scale)
         return extract(image, config)
 
-    def detect(self, frame: CameraFrame) -> Detection:
+    def detect(self, frame: CameraFrame, first_look: bool = True) -> Detection:
+        """Where the instrument is in this frame; `first_look=False` searches the full-size picture at once (for
+        a pose that rests on as many points as the frame has, as the key-frame learner needs)."""
         t0 = time.perf_counter()
         cfg = self.config
         image, refused = self.prepared(frame)
         if image is None:
             assert refused is not None
             return refused
-        if cfg.quick_scale:  # a first look at the smaller picture; the full one only if it finds nothing
+        if cfg.quick_scale and first_look:  # a first look at the smaller picture; the full one only if it finds nothing
             feats = self.features(image, cfg.quick_scale)
             if len(feats) >= cfg.min_matches:
                 quick = replace(cfg, confident_inliers=cfg.quick_confident_inliers,

@@ -79,20 +79,21 @@ class KeyFrameLearner:
             q.spread >= c.certain_spread
 
     def consider(self, frame: CameraFrame, det: Detection) -> KeyFrame | None:
-        """Learn this frame if the light is new, the match poor and the pose certain; returns the new key-frame."""
+        """Learn this frame if the light is new, the match poor and the pose certain; returns the new key-frame.
+
+        Poor and certain are judged on the full-size picture: the detector's first look at a smaller one rests
+        on fewer points, so in a dim light it would call a pose uncertain that the full look is sure of."""
         c = self.config
-        if not self._certain(det) or frame.time - self._last_check < c.min_interval_s:
+        if not det.found or frame.time - self._last_check < c.min_interval_s:
             return None
         a = appearance(frame.bgr)
         if min(float(np.linalg.norm(r.appearance - a)) for r in self.detector.references) < c.light_change:
             return None
         self._last_check = frame.time
-        matched = det
-        if det.mode != "detect":
-            matched = self.detector.detect(frame)  # how well do the key-frames match this light?
-        if matched.found and matched.quality.inliers >= c.poor_inliers:
+        matched = self.detector.detect(frame, first_look=False)  # how well do the key-frames match this light?
+        if not self._certain(matched) or matched.quality.inliers >= c.poor_inliers:
             return None
-        return self._learn(frame, det)
+        return self._learn(frame, matched)
 
     def _learn(self, frame: CameraFrame, det: Detection) -> KeyFrame | None:
         assert det.T_camera_instrument is not None
