@@ -2,10 +2,12 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from nao_guide.core.frames import instrument_pose, planar_yaw
+from nao_guide.core.instrument import load_instrument
 from nao_guide.core.placement import ACCEPTED
 from nao_guide.core.vision import PIPELINES, InstrumentDetector, InstrumentTracker, Reason, load_keyframe_set
 from nao_guide.core.vision.learning import KeyFrameLearner
@@ -218,7 +220,6 @@ def test_a_new_light_is_learned_as_a_key_frame_and_helps(own_world, kset, cache,
 def test_the_thesis_solver_gives_no_pose_for_key_points_a_degenerate_homography_threw_away():
     """A homography fitted to look-alike bars can map the five key-points onto one spot or far off the image:
     the thesis' solvePnP then has no pose to give, and must say so rather than raise (bench vision met one)."""
-    from nao_guide.core.instrument import load_instrument
     from nao_guide.core.vision.calibration import thesis_calibration
     from nao_guide.core.vision.pose import pose_from_keypoints
 
@@ -253,3 +254,24 @@ def test_a_first_look_at_a_smaller_picture_then_the_full_one_when_it_finds_nothi
         err_mm, yaw_deg = errors(det, T)
         assert err_mm < 2.0 and yaw_deg < 0.5, (quick, err_mm, yaw_deg)
         assert scales[-len(looks):] == looks
+
+
+def test_corners_near_the_bars_are_the_whole_images_corners_there(world):
+    """The tracker looks for corners only around the bars' mask: the same corners as over the whole image."""
+    from nao_guide.core.vision import plane
+    from nao_guide.core.vision.pose import project_plane
+    from nao_guide.core.vision.preprocess import to_gray
+    from nao_guide.core.vision.tracking import corners_in_mask
+
+    T = instrument_pose(ACCEPTED.nominal_x, 0.0, Z, math.radians(3))
+    frame = frame_at(world, T)
+    sim, _ = world
+    T_camera = np.linalg.solve(sim.true_camera_pose(), sim.true_instrument_pose())
+    polys = [project_plane(T_camera, p, TWIN_CAMERA) for p in plane.bar_polygons(load_instrument())]
+    mask = plane.bar_mask(TWIN_CAMERA.size, polys, shrink_px=3)
+    cv2.circle(mask, (320, 240), 30, 0, -1)  # where tracked points already are
+    gray = to_gray(frame.bgr)
+    whole = cv2.goodFeaturesToTrack(gray, 150, 0.01, 8, mask=mask).reshape(-1, 2)
+    near = corners_in_mask(gray, mask, 150, 0.01, 8)
+    assert len(near) > 50 and np.array_equal(near, whole)
+    assert len(corners_in_mask(gray, np.zeros_like(mask), 150, 0.01, 8)) == 0

@@ -27,6 +27,9 @@ LK_EPSILON = 0.03
 sample values."""
 BAR_MASK_SHRINK_PX = 3
 """New corners are taken this far inside the bars' edges (a corner on an edge slides along it)."""
+CROP_MARGIN_PX = 4
+"""Pixels kept around the bars' mask when looking for corners: the corner measure's window (3x3 of 3x3 Sobel
+derivatives) and the local-maximum test see no further, so the corners are those of the whole image."""
 
 
 @dataclass(frozen=True)
@@ -144,11 +147,24 @@ class InstrumentTracker:
         mask = plane.bar_mask(cal.size, polys, shrink_px=BAR_MASK_SHRINK_PX)
         for u, v in s.image_px:
             cv2.circle(mask, (round(float(u)), round(float(v))), cfg.corner_spacing_px, 0, -1)
-        corners = cv2.goodFeaturesToTrack(s.gray, want, cfg.corner_quality, cfg.corner_spacing_px, mask=mask)
-        if corners is None:
+        new_px = corners_in_mask(s.gray, mask, want, cfg.corner_quality, cfg.corner_spacing_px)
+        if len(new_px) == 0:
             return
-        new_px = corners.reshape(-1, 2).astype(np.float32)
         new_xy = intersect_plane(s.T_camera_instrument, cal, new_px)
         ok = np.all(np.isfinite(new_xy), axis=1)
         s.image_px = np.vstack([s.image_px, new_px[ok]])
         s.plane_xy = np.vstack([s.plane_xy, new_xy[ok]])
+
+
+def corners_in_mask(gray: np.ndarray, mask: np.ndarray, want: int, quality: float, spacing_px: int) -> np.ndarray:
+    """OpenCV's good features to track where `mask` is set, (N, 2) float32 pixels: the corner measure is
+    computed only around the mask (CROP_MARGIN_PX), which gives the whole image's corners in a third of the time."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0 or h == 0:
+        return np.zeros((0, 2), np.float32)
+    x0, y0 = max(x - CROP_MARGIN_PX, 0), max(y - CROP_MARGIN_PX, 0)
+    x1, y1 = x + w + CROP_MARGIN_PX, y + h + CROP_MARGIN_PX
+    corners = cv2.goodFeaturesToTrack(gray[y0:y1, x0:x1], want, quality, spacing_px, mask=mask[y0:y1, x0:x1])
+    if corners is None:
+        return np.zeros((0, 2), np.float32)
+    return corners.reshape(-1, 2).astype(np.float32) + np.array([x0, y0], np.float32)
