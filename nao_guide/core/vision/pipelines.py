@@ -29,8 +29,11 @@ class PipelineConfig:
     key-frames' at `features.scale`), and the full scale only if that finds nothing; 0: no first look. A
     two-fifths picture costs a third of the three-quarter one, and its coarser features hold up in grain and
     blur: in the lab it finds the instrument in more frames than the full scale alone (README)."""
-    quick_confident_inliers: int = 40
-    """The first look's search stops at a pool with this many inliers (its smaller picture has fewer)."""
+    quick_confident_inliers: int = 25
+    """The first look's search stops at a pool with this many inliers (its smaller picture has fewer): the
+    key-frames most alike in light are then not searched again together with the rest. Measured in the lab
+    (bench vision, 330 trials, seed 2026): 25 finds the same placements as 40, as close (0.60 mm median in
+    the camera's frame either way), in an eighth less time."""
     mask_keyframes: bool = True
     """Key-frame features only on the bars' top faces (on the plane the pose is solved for)."""
     pose: PoseMethod = "inliers"
