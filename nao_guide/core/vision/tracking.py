@@ -158,7 +158,7 @@ class InstrumentTracker:
 
 def corners_in_mask(gray: np.ndarray, mask: np.ndarray, want: int, quality: float, spacing_px: int) -> np.ndarray:
     """OpenCV's good features to track where `mask` is set, (N, 2) float32 pixels: the corner measure is
-    computed only around the mask (CROP_MARGIN_PX), which gives the whole image's corners in a third of the time."""
+    computed only around the mask (CROP_MARGIN_PX), which gives the whole image's corners sooner."""
     x, y, w, h = cv2.boundingRect(mask)
     if w == 0 or h == 0:
         return np.zeros((0, 2), np.float32)
