@@ -15,8 +15,10 @@ from nao_guide.core import nao_model as nm
 from nao_guide.core.frames import apply, instrument_pose
 from nao_guide.core.instrument import load_instrument
 from nao_guide.core.kinematics import (
+    DEFAULT_STRIKE,
     NO_CORRECTION,
     WRIST_YAW,
+    ArmModel,
     BarTarget,
     BarUnreachable,
     Correction,
@@ -38,6 +40,7 @@ from nao_guide.core.kinematics import (
     unplayable,
 )
 from nao_guide.core.kinematics.servo_model import ServoModel, identify_servo
+from nao_guide.core.kinematics.strike import MAX_FOLLOW_THROUGH
 from nao_guide.core.kinematics.trajectory import plan
 from nao_guide.core.nao_model import Side
 from nao_guide.core.placement import ACCEPTED
@@ -220,9 +223,9 @@ def _check_strike(strike: Strike, target: BarTarget, correction: Correction = NO
     fine = np.array([trajectory.sample(t) for t in np.linspace(0, trajectory.duration, 400)])
     assert np.all(fine >= arm.lower - 1e-12) and np.all(fine <= arm.upper + 1e-12)
     heights = _head_heights(side, fine, target.surface, target.normal, correction)
-    assert heights.min() >= -target.give - 1e-9, "the command drives the beater deeper than the bar's give"
-    assert heights.min() < 0.0, "the command never reaches the bar"
-    assert strike.depth <= target.give
+    assert heights.min() >= -DEFAULT_STRIKE.follow_through - 1e-9, "the command aims deeper than it may"
+    assert heights.min() <= -target.give + 1e-9, "the command does not press the bar in by its give"
+    assert strike.depth <= DEFAULT_STRIKE.follow_through + 1e-9
     assert 0.0 < strike.contact_time < strike.duration
     assert strike.contact_speed > 0.0
 
@@ -264,9 +267,53 @@ def test_a_posture_that_cannot_flick_down_is_refused() -> None:
         plan_strike(side, q, surface, np.array([0.0, 0.0, 1.0]), 0.0015)
 
 
-def test_strike_config_refuses_driving_past_the_give() -> None:
-    with pytest.raises(ValueError, match="give"):
-        StrikeConfig(penetration=1.5)
+def test_strike_config_refuses_aiming_deeper_than_the_strike_allows() -> None:
+    with pytest.raises(ValueError, match="at most"):
+        StrikeConfig(follow_through=MAX_FOLLOW_THROUGH + 0.001)
+
+
+def test_a_strike_aims_through_the_bar_and_meets_it_on_the_way() -> None:
+    """The command aims `follow_through` below the bar's top, so the head meets the bar before the flick's
+    end, fast: a head waiting 2 mm higher than the plan believes still reaches the bar."""
+    target = bar_targets(ACCEPTED.nominal_pose())[5]
+    strike = target.strike()
+    assert strike.depth == pytest.approx(DEFAULT_STRIKE.follow_through, abs=1e-6)
+    shallow = plan_strike(target.side, target.q(), target.surface, target.normal, target.give,
+                          config=StrikeConfig(follow_through=target.give))
+    assert strike.contact_speed > shallow.contact_speed
+    high = target.surface + 0.002 * target.normal
+    heights = _head_heights(target.side, strike.angles, high, target.normal)
+    assert heights.min() < -target.give
+
+
+def test_a_flick_that_cannot_go_as_deep_goes_as_deep_as_it_can() -> None:
+    """Where WristYaw's range stops the flick short of `follow_through`, the strike aims as deep as the range
+    allows, as long as that presses the bar by its give; shallower than the give it is refused."""
+    target = bar_targets(ACCEPTED.nominal_pose())[5]
+    q = target.q()
+    strike = target.strike()
+    yaw = strike.angles[:, WRIST_YAW]
+    heights = _head_heights(target.side, strike.angles, target.surface, target.normal)
+    deepest = int(np.argmin(heights))
+    down = np.sign(yaw[deepest] - q[WRIST_YAW])
+    path = np.arange(deepest + 1)  # the downstroke: heights fall as the wrist turns
+
+    def limited_at(depth: float) -> ArmModel:
+        """The arm with WristYaw's limit where the downstroke's head is `depth` below the bar's top."""
+        stop = float(np.interp(-depth, heights[path][::-1], yaw[path][::-1]))
+        arm = ArmModel(target.side)
+        if down < 0:
+            arm.lower[WRIST_YAW] = stop - DEFAULT_STRIKE.limit_margin
+        else:
+            arm.upper[WRIST_YAW] = stop + DEFAULT_STRIKE.limit_margin
+        return arm
+
+    part = 0.5 * (target.give + DEFAULT_STRIKE.follow_through)
+    short = plan_strike(target.side, q, target.surface, target.normal, target.give, arm=limited_at(part))
+    assert short.depth == pytest.approx(part, abs=2e-4)
+    with pytest.raises(StrikeError, match="range"):
+        plan_strike(target.side, q, target.surface, target.normal, target.give,
+                    arm=limited_at(0.5 * target.give))
 
 
 # --- the servo model -------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ import pytest
 
 from nao_guide.core.nao_model import Side
 from nao_guide.core.placement import ACCEPTED
-from nao_guide.core.servo import ArmEstimate
+from nao_guide.core.servo import ArmEstimate, geometry
 from nao_guide.core.servo.geometry import bar_height_errors, corrected_targets
 
 LEFT, RIGHT = Side.LEFT, Side.RIGHT
@@ -38,3 +38,26 @@ def test_a_head_felt_lower_waits_higher_and_a_late_wrist_holds_longer(table, ins
     for bar in (7, 9):
         np.testing.assert_allclose(felt[bar].q(RIGHT), plain[bar].q(RIGHT))
         assert felt[bar].strike(RIGHT).duration == plain[bar].strike(RIGHT).duration
+
+
+def test_a_hover_out_of_reach_waits_higher_and_still_strikes(table, instrument, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Placed 2 cm farther and 1 cm lower than the nominal pose, the middle bars' hover lowered by 12 mm is out
+    of either arm's reach; the arms then wait higher over them (HOVER_RAISES) and strike from there, deeper
+    through the same bar top."""
+    T = ACCEPTED.nominal_pose().copy()
+    T[0, 3] += 0.02
+    T[2, 3] -= 0.01
+    estimates: dict[Side, ArmEstimate | None] = dict.fromkeys((LEFT, RIGHT))
+    monkeypatch.setattr(geometry, "HOVER_RAISES", (0.0,))
+    low = corrected_targets(T, instrument, estimates, table, lower_by=0.012)
+    assert [t.index for t in low if not t.sides] == [5, 6]
+    monkeypatch.undo()
+    raised = corrected_targets(T, instrument, estimates, table, lower_by=0.012)
+    assert all(t.sides for t in raised)
+    normal = T[:3, 2]
+    for bar in (5, 6):
+        target = raised[bar]
+        head = ArmEstimate(target.side).head(target.q())
+        height = normal @ (head - target.surface)
+        assert instrument.hover_height - 0.012 < height <= instrument.hover_height + 1e-4
+        assert target.strike().depth > 0.0

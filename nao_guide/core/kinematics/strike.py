@@ -1,10 +1,11 @@
 """The strike: from hover, flick the head down onto the bar with WristYaw, and rebound to hover.
 
 Only WristYaw moves, so the head travels on a circle about the forearm axis and every height on the way
-has a closed form. The command goes down to at most the bar's give below its top (never deeper: the servo
-would press the beater into the bar), waits there until the lagging joint has brought the head onto the
-bar, and returns. When that happens is predicted with a servo model of the joint (`ServoModel`), so the
-strike carries its expected contact time and a player can start it that long before a note's onset.
+has a closed form. The command aims the head a few millimetres through the bar's top (`follow_through`):
+the bar stops the head on its way down, at speed, whether the real head waits where the estimate says or a
+little higher. It waits there until the lagging joint has brought the head onto the bar, and returns.
+When that happens is predicted with a servo model of the joint (`ServoModel`), so the strike carries its
+expected contact time and a player can start it that long before a note's onset.
 Timing respects the joint's top speed (nao_model); no key leaves the joint limits.
 """
 
@@ -26,6 +27,10 @@ WRIST_SERVO = ServoModel(frequency=314.0, damping=0.99)
 """NAO's WristYaw servo as the simulation has it (identified from the simulated wrist's step response
 with `identify_servo`; tests/test_kinematics_sim.py checks it still holds)."""
 
+MAX_FOLLOW_THROUGH = 0.006
+"""Deepest a strike's command may aim the head below the bar's top (m): what stops it there is the bar,
+pressed against its mounts by the wrist's servo for the strike's hold, so deeper only presses harder."""
+
 Shape = Callable[[np.ndarray, float], np.ndarray]
 """A normalised motion profile: (time since the phase began, phase duration) -> share of the travel."""
 Phase = tuple[float, float, float, Shape]
@@ -39,8 +44,13 @@ class StrikeConfig:
     lift: float = 0.0
     """How far the head first rises above hover (a wind-up). With a servo as slow as the simulated
     wrist it only costs time: the blow's speed comes from the servo's approach, not the command's."""
-    penetration: float = 0.9
-    """The command aims this share of the bar's give below the bar's top (at most 1: never deeper)."""
+    follow_through: float = 0.0045
+    """The command aims the head's surface this far (m) below the bar's top: a head that waits higher than
+    its estimate by less than this, less the bar's give, still meets the bar at speed. A command ending at
+    the bar's give met a head a millimetre high at the end of its flick, softly and late, and missed one two
+    millimetres high (a worn arm's noise is 0.4 degrees a move, 1.4 mm at the head). Measured in the lab
+    (bench play, four worn trials, seed 0, 244 notes): 68 % right and 94 strays at 0.9 of the give (1.35
+    mm), 95 % and 30 strays at 4.5 mm."""
     speed_fraction: float = 0.8
     """Share of WristYaw's top speed the command may use."""
     min_segment: float = 0.02
@@ -71,9 +81,10 @@ class StrikeConfig:
     song's next note waits for)."""
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.penetration <= 1.0:
-            raise ValueError(f"penetration {self.penetration} must be in (0, 1]: the command may go at most "
-                             "the bar's give below its top")
+        if not 0.0 < self.follow_through <= MAX_FOLLOW_THROUGH:
+            raise ValueError(f"follow_through {self.follow_through * 1000:.1f} mm must be in (0, "
+                             f"{MAX_FOLLOW_THROUGH * 1000:.0f}] mm: the command may aim at most that far "
+                             "below the bar's top")
         if self.lift < 0.0:
             raise ValueError(f"lift {self.lift} must not be negative")
 
@@ -102,7 +113,7 @@ class Strike:
     contact_speed: float
     """Expected speed of the head toward the bar at contact (m/s), by the servo model."""
     depth: float
-    """Deepest commanded point of the head's surface below the bar's top (m, at most the give)."""
+    """Deepest commanded point of the head's surface below the bar's top (m, at most `follow_through`)."""
     hover: np.ndarray
     """The hover posture the strike starts from and returns to."""
 
@@ -219,16 +230,13 @@ def plan_strike(
                           f" (at most {math.degrees(config.max_flick_tilt):.0f}): this posture cannot strike down")
     down = -1.0 if rate > 0 else 1.0
     h_hover = float(circle.height(0.0))
-    depth = config.penetration * give
     if h_hover <= 0.0:
         raise StrikeError(f"the {side.value} beater head is not above the bar at hover "
                           f"({h_hover * 1000:.1f} mm): hover higher")
-    phi_bottom = circle.angle_at(-depth, down)
     lo = arm.lower[WRIST_YAW] + config.limit_margin - q_hover[WRIST_YAW]
     hi = arm.upper[WRIST_YAW] - config.limit_margin - q_hover[WRIST_YAW]
-    if not lo <= phi_bottom <= hi:
-        raise StrikeError(f"the {side.value} WristYaw would leave its range to reach the bar "
-                          f"({math.degrees(q_hover[WRIST_YAW] + phi_bottom):.0f} degrees)")
+    phi_bottom = _bottom_angle(circle, config.follow_through, min(give, config.follow_through), down, lo, hi,
+                               f"the {side.value} WristYaw")
     phi_lift = _lift_angle(circle, h_hover + config.lift, -down, lo, hi) if config.lift > 0 else 0.0
 
     top_speed = config.speed_fraction * arm.max_speed[WRIST_YAW]
@@ -270,6 +278,22 @@ def plan_strike(
         contact_time=contact_time, contact_speed=contact_speed,
         depth=-float(np.min(circle.height(phis))), hover=q_hover.copy(),
     )
+
+
+def _bottom_angle(circle: _Circle, wanted: float, least: float, down: float, lo: float, hi: float,
+                  joint: str) -> float:
+    """The flick's deepest turn: the head `wanted` below the bar's top, or as deep as the circle and the
+    joint's range [lo, hi] allow where that is less, but at least `least` (the bar's give: a head that does
+    not press the bar in barely sounds it)."""
+    deepest = math.hypot(circle.a, circle.b) - circle.c  # the circle's lowest point below the bar's top
+    phi = circle.angle_at(-min(wanted, deepest * (1 - 1e-9)) if deepest > least else -least, down)
+    if lo <= phi <= hi:
+        return phi
+    limit = min(max(phi, lo), hi)
+    if -float(circle.height(limit)) < least:
+        raise StrikeError(f"{joint} would leave its range to reach the bar "
+                          f"({math.degrees(phi):.0f} degrees from hover)")
+    return limit
 
 
 def _lift_angle(circle: _Circle, height: float, direction: float, lo: float, hi: float) -> float:

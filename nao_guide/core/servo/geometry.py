@@ -54,6 +54,11 @@ FLICK_ROOM = math.radians(8.0)
 """WristYaw kept this far from its limit on the side the strike flicks to: a blow turns it about 5 degrees
 (more with a beater held far out), and the strike is refused if it would pass the limit (measured: a
 corrected posture with the wrist at the IK's 5.7 degree margin could not strike the middle bar)."""
+HOVER_RAISES = (0.0, 0.004, 0.008, 0.012)
+"""Where an arm cannot wait at a bar's hover (near the edge of its reach, lowered for playing), it waits
+this much higher (m), the first that it reaches: the strike's follow-through still brings the head onto
+the bar (measured: a worn arm's lowered hover over the middle bar of a far placement was 6 mm out of
+reach of either arm, and the song was refused)."""
 CROSSING_BARS = 3
 """Heads within this many bars of each other (or arms crossed) are too close to be sent there together."""
 
@@ -157,6 +162,21 @@ def reference_posture(side: Side, target: np.ndarray, table: ReachTable | None) 
 
 
 # --- every bar's target -----------------------------------------------------------------------------------
+def _arm_target(side: Side, estimate: ArmEstimate | None, hover: np.ndarray, surface: np.ndarray,
+                normal: np.ndarray, instrument: Instrument, lower: float, table: ReachTable | None,
+                strike_config: StrikeConfig) -> tuple[IkSolution, Strike]:
+    """One arm's hover posture for a bar, its head `lower` below `hover` (by `estimate`, or the model as it
+    is), and its strike from there; raises Unreachable or StrikeError."""
+    if estimate is None:
+        correction = Correction(cartesian_offset=np.array([0.0, 0.0, lower]))
+        solution = (table.solve(side, hover, correction=correction) if table is not None
+                    else solve_ik(side, hover, correction=correction))
+    else:
+        solution, correction = corrected_solution(estimate, hover, table, lower)
+    return solution, plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
+                                 config=strike_config)
+
+
 def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
                       estimates: Mapping[Side, ArmEstimate | None], table: ReachTable | None = None, *,
                       hover_height: float | None = None, lower_by: float = 0.0,
@@ -183,22 +203,19 @@ def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
         strikes: dict[Side, Strike] = {}
         problems: dict[Side, str] = {}
         for side in SIDES:
-            estimate = estimates.get(side)
-            try:
-                lower = float(lowered[side][bar.index])
-                if estimate is None:
-                    correction = Correction(cartesian_offset=np.array([0.0, 0.0, lower]))
-                    solution = (table.solve(side, hover, correction=correction) if table is not None
-                                else solve_ik(side, hover, correction=correction))
-                else:
-                    solution, correction = corrected_solution(estimate, hover, table, lower)
-                strike = plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
-                                     config=strike_configs[side])
-            except (Unreachable, StrikeError) as exc:
-                problems[side] = str(exc)
-                continue
-            solutions[side] = solution
-            strikes[side] = strike
+            first: Exception | None = None
+            for raise_by in HOVER_RAISES:
+                try:
+                    solution, strike = _arm_target(side, estimates.get(side), hover, surface, normal, instrument,
+                                                   float(lowered[side][bar.index]) - raise_by, table,
+                                                   strike_configs[side])
+                except (Unreachable, StrikeError) as exc:
+                    first = first or exc
+                    continue
+                solutions[side], strikes[side] = solution, strike
+                break
+            else:
+                problems[side] = str(first)
         out.append(BarTarget(index=bar.index, note=bar.note, hover=hover, surface=surface, normal=normal,
                              give=instrument.give, default_side=default_side(bar.index, n), solutions=solutions,
                              strikes=strikes, problems=problems))
