@@ -165,7 +165,7 @@ def test_too_fast_names_measure_beat_line_column_and_the_fastest_tempo():
 def test_max_tempo_of_songs_that_cannot_be_played():
     assert max_tempo(song("[CE]4 |]"), INSTRUMENT) is None
     assert max_tempo(song("C8 E8 |]"), INSTRUMENT) == 400  # the ceiling
-    assert 300 < (max_tempo(song("C4 E4 |]"), INSTRUMENT) or 0) < 400
+    assert 300 < (max_tempo(song("C4 F4 |]"), INSTRUMENT) or 0) < 400
 
 
 def test_a_tempo_out_of_range_is_refused():

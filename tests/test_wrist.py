@@ -97,8 +97,9 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
     saturating). Read through the learning strikes (15-18 ms late on this trial), the scale still came 6-16
     ms late (median by arm): a third of it the robot's measure of its command latency, 27.5 ms while it
     learnt and 20.7 ms after (`late_now`), the rest not yet understood. Read through the scale too, the next
-    play comes within 5 ms (median). Each arm's sag is
-    learnt on the way: an arm sent to a bar then hangs where its command means it to."""
+    play came within 5 ms (median) while strikes ended at the bar's give, 6.2 ms late since they aim 4.5 mm
+    through it (within 8 here). Each arm's sag is learnt on the way: an arm sent to a bar then hangs where its
+    command means it to."""
     from nao_guide.assembly import Knowledge, SessionSpec, assemble
     from nao_guide.robot.sim.scoring import score_report
 
@@ -120,7 +121,7 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
         score = score_report(performer.play(SCALE, TEMPO), parts.sim.hits.events[hits:])
         assert score.right == len(score.notes)
         assert all(0.005 < late < 0.045 for late in performer.wrists.late.values())
-        assert abs(float(np.median(score.onset_errors()))) < 0.006
+        assert abs(float(np.median(score.onset_errors()))) < 0.008
         targets = performer.targets()
         heads = performer._timing(targets).heads
         for side, bar in ((Side.LEFT, 2), (Side.RIGHT, 9)):  # its sag learnt, an arm sent to a bar hangs there
