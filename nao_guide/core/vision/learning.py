@@ -1,9 +1,10 @@
 """Self-added key-frames (the thesis' future work, section 5.2): when the light has changed so that the best
 key-frame matches poorly, but the pose is still certain, the current frame becomes a key-frame.
 
-Its key-points are projected from the pose, so nobody marks them. Opt-in (the guide creates a learner only
-when asked), bounded (`max_added`, the oldest learned one goes first), and written to a folder of its own:
-never into the shipped set or the set it learns beside.
+Its key-points are projected from the pose, so nobody marks them. Bounded (`max_added`, the oldest learned
+one goes first) and written to a folder of its own: never into the shipped set or the set it learns beside.
+Nothing in the guide or the commands creates a learner yet (only its tests do): a session that learns has
+to be asked for, and no option asks for one so far.
 """
 
 from __future__ import annotations
