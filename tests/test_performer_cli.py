@@ -60,10 +60,12 @@ def test_play_exits_3_and_names_the_notes_it_did_not_hear_right(tmp_path: Path,
 
 def test_play_exits_4_when_it_could_not_learn_how_its_bars_sound(tmp_path: Path,
                                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    """Both beaters 25 mm out, no servoing: none of the learning strikes lands on its bar, so nothing can be
-    checked by ear; played to the end but not confirmed is not exit 0."""
+    """Both beaters held 25 mm in along the stick (toward the hand), no servoing: none of the learning strikes
+    lands on its own bar, so nothing can be checked by ear; played to the end but not confirmed is not exit 0.
+    (Held 25 mm out, some learning strikes, which aim 4.5 mm through the bar now, land on their own bars and
+    the ear learns from them.)"""
     code, printed, summary = _four_notes_unservoed(
-        tmp_path, capsys, "[beaters.left]\nalong_mm = 25.0\n[beaters.right]\nalong_mm = 25.0\n")
+        tmp_path, capsys, "[beaters.left]\nalong_mm = -25.0\n[beaters.right]\nalong_mm = -25.0\n")
     assert summary["completed"] and code == 4, printed
     assert "cannot tell the bars apart" in summary["not_checked_by_ear"]
     assert any(line.startswith("not checked by ear: ") for line in printed.splitlines()), printed
