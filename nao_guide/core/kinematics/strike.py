@@ -50,7 +50,7 @@ class StrikeConfig:
     the bar's give met a head a millimetre high at the end of its flick, softly and late, and missed one two
     millimetres high (a worn arm's noise is 0.4 degrees a move, 1.4 mm at the head). Measured in the lab
     (bench play, four worn trials, seed 0, 244 notes): 68 % right and 94 strays at 0.9 of the give (1.35
-    mm), 95 % and 30 strays at 4.5 mm."""
+    mm), 95 % and 30 strays at 4.5 mm (95 % and 35 with servo/geometry.py's HOVER_RAISES too)."""
     speed_fraction: float = 0.8
     """Share of WristYaw's top speed the command may use."""
     min_segment: float = 0.02
