@@ -42,8 +42,8 @@ def test_a_head_felt_lower_waits_higher_and_a_late_wrist_holds_longer(table, ins
 
 def test_a_hover_out_of_reach_waits_higher_and_still_strikes(table, instrument, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """Placed 2 cm farther and 1 cm lower than the nominal pose, the middle bars' hover lowered by 12 mm is out
-    of either arm's reach; the arms then wait higher over them (HOVER_RAISES) and strike from there, deeper
-    through the same bar top."""
+    of either arm's reach; the arms then wait higher over them (HOVER_RAISES), no higher than the hover point
+    itself, and strike from there."""
     T = ACCEPTED.nominal_pose().copy()
     T[0, 3] += 0.02
     T[2, 3] -= 0.01

@@ -286,7 +286,7 @@ def _bottom_angle(circle: _Circle, wanted: float, least: float, down: float, lo:
     joint's range [lo, hi] allow where that is less, but at least `least` (the bar's give: a head that does
     not press the bar in barely sounds it)."""
     deepest = math.hypot(circle.a, circle.b) - circle.c  # the circle's lowest point below the bar's top
-    phi = circle.angle_at(-min(wanted, deepest * (1 - 1e-9)) if deepest > least else -least, down)
+    phi = circle.angle_at(-max(least, min(wanted, deepest * (1 - 1e-9))), down)  # refused: not even `least`
     if lo <= phi <= hi:
         return phi
     limit = min(max(phi, lo), hi)
