@@ -32,6 +32,7 @@ from nao_guide.core.kinematics.ik import IkSolution
 from nao_guide.core.kinematics.strike import Strike
 from nao_guide.core.nao_model import NECK_POSITION, SIDES, Side
 from nao_guide.core.servo.estimate import JACOBIAN_STEP, ArmEstimate
+from nao_guide.core.servo.stick import contact_posture, stick_clearance, strike_clearance
 from nao_guide.core.vision.beater import sphere_features
 from nao_guide.core.vision.calibration import Calibration
 
@@ -59,6 +60,18 @@ HOVER_RAISES = (0.0, 0.004, 0.008, 0.012)
 this much higher (m), the first that it reaches: the strike's follow-through still brings the head onto
 the bar (measured: a worn arm's lowered hover over the middle bar of a far placement was 6 mm out of
 reach of either arm, and the song was refused)."""
+STICK_CLEARANCE = 0.004
+"""Least gap (m) the stick must leave over the bars beside the one struck, as the arm waits and as its head
+meets its bar; measured over six bench play trials' corrected targets (seed 0), a beater held right leaves
+4.6 to 11 mm at contact, and one turned 8 and tilted 9 degrees left -11 mm (it rested on the lowest bar)."""
+CLEARING_STEPS = 6
+"""Steps of `clear_the_stick` at most..."""
+CLEARING_OVERSHOOT = 0.001
+"""... each aiming this much (m) past the clearance wanted (the gradient is only locally right) ..."""
+CLEARING_MAX_STEP = math.radians(6.0)
+"""... and moving no joint more than this."""
+GRADIENT_STEP = 1e-4
+"""Finite-difference step of the clearance's gradient (rad)."""
 CROSSING_BARS = 3
 """Heads within this many bars of each other (or arms crossed) are too close to be sent there together."""
 
@@ -164,17 +177,59 @@ def reference_posture(side: Side, target: np.ndarray, table: ReachTable | None) 
 # --- every bar's target -----------------------------------------------------------------------------------
 def _arm_target(side: Side, estimate: ArmEstimate | None, hover: np.ndarray, surface: np.ndarray,
                 normal: np.ndarray, instrument: Instrument, lower: float, table: ReachTable | None,
-                strike_config: StrikeConfig) -> tuple[IkSolution, Strike]:
-    """One arm's hover posture for a bar, its head `lower` below `hover` (by `estimate`, or the model as it
-    is), and its strike from there; raises Unreachable or StrikeError."""
+                strike_config: StrikeConfig, T: np.ndarray | None = None, bar: int = -1
+                ) -> tuple[IkSolution, Strike]:
+    """One arm's hover posture for `bar`, its head `lower` below `hover` (by `estimate`, or the model as it
+    is), and its strike from there; raises Unreachable or StrikeError. With an estimate (and the
+    instrument's pose `T`), a posture whose stick would lie on another bar is turned to lift it clear."""
     if estimate is None:
         correction = Correction(cartesian_offset=np.array([0.0, 0.0, lower]))
         solution = (table.solve(side, hover, correction=correction) if table is not None
                     else solve_ik(side, hover, correction=correction))
-    else:
-        solution, correction = corrected_solution(estimate, hover, table, lower)
-    return solution, plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
-                                 config=strike_config)
+        return solution, plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
+                                     config=strike_config)
+    solution, correction = corrected_solution(estimate, hover, table, lower)
+    strike = plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
+                         config=strike_config)
+    if T is None or strike_clearance(estimate, strike, T, instrument, bar) >= STICK_CLEARANCE:
+        return solution, strike
+    q = clear_the_stick(estimate, solution.q, hover - np.array([0.0, 0.0, lower]),
+                        contact_posture(estimate, strike, T) - solution.q, T, instrument, bar)
+    correction = estimate.correction(q, lower)
+    moved = plan_strike(side, q, surface, normal, instrument.give, correction=correction, config=strike_config)
+    if strike_clearance(estimate, moved, T, instrument, bar) <= strike_clearance(estimate, strike, T, instrument, bar):
+        return solution, strike
+    error = float(np.linalg.norm(estimate.head(q) - (hover - np.array([0.0, 0.0, lower]))))
+    return replace(solution, q=q, error=error), moved
+
+
+def clear_the_stick(estimate: ArmEstimate, q: np.ndarray, goal: np.ndarray, flick: np.ndarray,
+                    T_torso_instrument: np.ndarray, instrument: Instrument, bar: int) -> np.ndarray:
+    """The command near `q` that keeps the estimated head on `goal` and lifts the stick clear of the other
+    bars (`STICK_CLEARANCE`) while it waits there and at the strike's contact (`q + flick`): steps along
+    the clearance's gradient within the two joint motions that leave the head where it is (the arm has five
+    joints for the head's three coordinates); as far as the joints' limits allow."""
+    lower, upper = command_limits(estimate)
+
+    def clearance(c: np.ndarray) -> float:
+        return min(stick_clearance(estimate, c, T_torso_instrument, instrument, bar),
+                   stick_clearance(estimate, c + flick, T_torso_instrument, instrument, bar))
+
+    out = np.asarray(q, float).copy()
+    for _ in range(CLEARING_STEPS):
+        now = clearance(out)
+        if now >= STICK_CLEARANCE:
+            break
+        gradient = np.array([(clearance(out + e * GRADIENT_STEP) - now) / GRADIENT_STEP for e in np.eye(len(out))])
+        J = _head_jacobian(estimate, out, estimate.head(out))
+        free = gradient - _damped_step(J, J @ gradient)  # the part that leaves the head where it is
+        rise = float(gradient @ free)
+        if rise <= 0.0:
+            break
+        step = free * (STICK_CLEARANCE + CLEARING_OVERSHOOT - now) / rise
+        step *= min(1.0, CLEARING_MAX_STEP / float(np.max(np.abs(step))))
+        out = step_toward(estimate, np.clip(out + step, lower, upper), goal, iterations=CORRECTION_STEPS)
+    return out
 
 
 def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
@@ -208,7 +263,7 @@ def corrected_targets(T_torso_instrument: np.ndarray, instrument: Instrument,
                 try:
                     solution, strike = _arm_target(side, estimates.get(side), hover, surface, normal, instrument,
                                                    float(lowered[side][bar.index]) - raise_by, table,
-                                                   strike_configs[side])
+                                                   strike_configs[side], T_torso_instrument, bar.index)
                 except (Unreachable, StrikeError) as exc:
                     first = first or exc
                     continue
