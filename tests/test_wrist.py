@@ -135,8 +135,9 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
 
 
 def blow_at(watch: WristWatch, wrist: Wrist, side: Side, bar: int, hover: np.ndarray, start: float,
-            late: float) -> None:
-    """A learning strike at `bar` from the posture `hover`, stopped by the bar `late` after its prediction."""
+            late: float | None) -> None:
+    """A learning strike at `bar` from the posture `hover`, stopped by the bar `late` after its prediction
+    (None: held where it was from the start, a head lying on its bar)."""
     names = arm_joint_names(side)
     times = np.arange(1, 25) * 0.005
     angles = np.tile(hover, (len(times), 1))
@@ -144,7 +145,7 @@ def blow_at(watch: WristWatch, wrist: Wrist, side: Side, bar: int, hover: np.nda
     angles[-1] = hover
     note = SimpleNamespace(planned=SimpleNamespace(side=side, bar=bar), onset=start + 0.06)
     watch.started(Action(start, "strike", (side,), (0,), names, times, angles), SimpleNamespace(notes=[note]))
-    wrist.begin, wrist.blow = start + 0.02, start + 0.06 + late
+    wrist.begin, wrist.blow = (start + 0.02, start + 0.06 + late) if late is not None else (math.inf, math.inf)
     for t in np.arange(start - 0.01, start + times[-1] + 0.01, WATCH_POLL):
         wrist.now = float(t)
         watch.tick(wrist.now)
@@ -153,7 +154,8 @@ def blow_at(watch: WristWatch, wrist: Wrist, side: Side, bar: int, hover: np.nda
 def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
     """When a blow was stopped the real head was on its bar: the sooner a flick was stopped, the lower the
     head really waited than the estimate says (a stop later says nothing: a stiff arm presses on). A bar the
-    ear did not hear waits lower than where the flick would just have reached it. The heights hold while the
+    ear did not hear waits lower than where the flick would just have reached it, unless its wrist never
+    flicked (the head lay on the bar): that one waits higher. The heights hold while the
     bars are as high as where they were felt (slid on the table, not lifted), and an arm whose beater moved in
     its hand forgets them."""
     from nao_guide.core.frames import apply
@@ -161,21 +163,21 @@ def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
     from nao_guide.core.kinematics import bar_targets
     from nao_guide.core.placement import ACCEPTED
     from nao_guide.core.servo import ArmEstimate
-    from nao_guide.performer.wrist import MISSED_STEP, PRESSED
+    from nao_guide.performer.wrist import MAX_HEIGHT_ERROR, MISSED_STEP, PRESSED
 
     instrument = load_instrument()
     T = ACCEPTED.nominal_pose()
     targets = bar_targets(T, instrument)
     wrist = Wrist()
     watch = WristWatch(wrist)  # type: ignore[arg-type]
-    hover = {bar: targets[bar].q(Side.LEFT) for bar in (1, 2, 3)}
+    hover = {bar: targets[bar].q(Side.LEFT) for bar in (1, 2, 3, 4)}
     with watch.reading(Waits()):  # type: ignore[arg-type]
-        for k, (bar, late) in enumerate([(1, -0.025), (2, -0.019), (3, -0.025)]):
+        for k, (bar, late) in enumerate([(1, -0.025), (2, -0.019), (3, -0.025), (4, None)]):
             wrist.rest = float(hover[bar][4])
             blow_at(watch, wrist, Side.LEFT, bar, hover[bar], 1.0 + k, late)
-    watch.learn(T, instrument, heard=[True, True, True, False] + [True] * 8)
+    watch.learn(T, instrument, heard=[True, True, True, False, False] + [True] * 7)
     errors = watch.height_errors({}, T, instrument)
-    assert set(errors) == {(Side.LEFT, 1), (Side.LEFT, 2), (Side.LEFT, 3)}
+    assert set(errors) == {(Side.LEFT, 1), (Side.LEFT, 2), (Side.LEFT, 3), (Side.LEFT, 4)}
     model = ArmEstimate(Side.LEFT)
     for bar in (1, 2):
         blow = watch.blows[(Side.LEFT, bar)]
@@ -189,6 +191,11 @@ def test_where_the_flick_was_stopped_says_how_high_the_head_waits() -> None:
     later = watch.height_errors({}, T, instrument)[(Side.LEFT, 2)]
     assert 0.0 <= later < errors[(Side.LEFT, 2)]  # stopped later: it waited higher (but not above its estimate)
     assert errors[(Side.LEFT, 3)] <= -MISSED_STEP  # not heard: it waits lower from now on
+    # Not heard, and its wrist never flicked (held from the start): the head lay on the bar as it waited; it
+    # waits as much higher as the estimate had it above the bar there.
+    blow = watch.blows[(Side.LEFT, 4)]
+    above = float(T[:3, 2] @ (model.head(blow.posture) - apply(T, instrument.sweet_spot(4)))) - 0.0125
+    assert above > 0.0 and errors[(Side.LEFT, 4)] == pytest.approx(min(above, MAX_HEIGHT_ERROR))
     slid = T @ transform(None, np.array([0.005, 0.0, 0.0]))  # along the table
     lifted = T @ transform(None, np.array([0.0, 0.0, 0.003]))
     assert watch.height_errors({}, slid, instrument) == pytest.approx(watch.height_errors({}, T, instrument), abs=1e-6)

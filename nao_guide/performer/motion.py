@@ -11,6 +11,7 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.kinematics.approach import approached
 from nao_guide.core.kinematics.bar_move import BarSurface, Head, plan_bar_move
+from nao_guide.core.kinematics.model import WRIST_YAW
 from nao_guide.core.kinematics.sag import SagMap
 from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.performer.records import PlayConfig
@@ -40,6 +41,9 @@ class Motion:
         """Each arm's sag under gravity, learnt from its encoders whenever it is still: every arm key sent is
         the posture planned minus its sag (core/kinematics/sag.py)."""
         self._moving_until: dict[Side, float] = {}
+        self.wrist_turn: dict[Side, float] = {}
+        """Added to each arm's WristYaw in every key sent (rad): its beater's creep in the hand taken off
+        (creep.py); the postures planned leave it out."""
 
     def watch(self, tick: Callable[[float], None] | None, poll: float | None = None) -> None:
         """Call `tick(now)` every `poll` seconds while waiting from now on (None: stop, back to the usual poll)."""
@@ -60,6 +64,7 @@ class Motion:
                 if all(n in names for n in arm_joint_names(side))]
         for side, cols in arms:
             angles[:, cols] = self.sag.command(side, angles[:, cols], now)
+            angles[:, cols[WRIST_YAW]] += self.wrist_turn.get(side, 0.0)
         clamped = np.array([nm.clamp_angles(names, row) for row in angles])
         end = float(self.robot.start_trajectory(names, times, clamped))
         for side, _ in arms:
@@ -69,7 +74,9 @@ class Motion:
     def posture(self, side: Side) -> np.ndarray:
         """Where `side`'s arm holds still for its present command (the command plus its sag): where the
         moves and strikes planned from here start."""
-        return self.sag.posture(side, self.robot.commanded_positions(arm_joint_names(side)), self.robot.time())
+        posture = self.sag.posture(side, self.robot.commanded_positions(arm_joint_names(side)), self.robot.time())
+        posture[WRIST_YAW] -= self.wrist_turn.get(side, 0.0)
+        return posture
 
     def learn_sag(self, sides: Sequence[Side], settled: bool = False) -> None:
         """Read the encoders of the arms among `sides` that are still (`settled`: seen to have stopped; else

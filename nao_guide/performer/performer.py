@@ -22,6 +22,7 @@ from nao_guide.core.player import PlannedStrike, TooFast, Unplayable, first_bars
 from nao_guide.core.servo import ArmEstimate, ServoResult, VisualServo, corrected_targets
 from nao_guide.core.servo.thesis import ThesisServo
 from nao_guide.core.vision.detector import Detection, InstrumentDetector
+from nao_guide.performer.creep import Creep, crept_too_far, turns
 from nao_guide.performer.events import (
     Done,
     NoteStruck,
@@ -120,6 +121,7 @@ class Performer:
         self.ear_problem: str | None = None
         """Why the notes could not be checked by ear, though there is an ear (None: they can be)."""
         self.wrists = WristWatch(robot)
+        self.creep = Creep(config.creep)
         self.doubted: set[Side] = set()
         """Arms whose aim the ear doubts (a strike not heard right): servoed again before the next song."""
 
@@ -210,6 +212,8 @@ class Performer:
                                 sides=sides, estimates=self.estimates or None)
         self._tell(ServoProgress(self.robot.time(), f"checking my aim with the {' and '.join(s.value for s in sides)} "
                                  "beater" + ("s" if len(sides) > 1 else "")))
+        for side in sides:  # the looks see the beater as it sits now
+            self.motion.wrist_turn.pop(side, None)
         result, looks = drive(servo, self.motion, self.eyes, self._travel, cfg.servo_move_speed, SERVO_MOVE_MINIMUM,
                               self.on_heads)
         self.servo_looks += looks
@@ -219,6 +223,7 @@ class Performer:
         for side in sides:  # what this servo learnt, or nothing (a stale estimate must not aim the arm)
             if side in usable:
                 self.estimates[side] = usable[side]
+                self.creep.servoed(side, self.robot.time())
             else:
                 self.estimates.pop(side, None)
         tell_result(result, self.estimates, self.robot.time(), self._tell, self._say)
@@ -425,6 +430,7 @@ class Performer:
                 self._tell(Resumed(self.robot.time(), f"going on from note {index + 1} of {len(plan)}", index=index,
                                    total=len(plan)))
         self.doubted |= {side for side, misses in listening.misses.items() if misses}
+        self.doubted |= crept_too_far(self.motion.wrist_turn, self.config.creep)  # the next song aims afresh
         return True
 
     def _play_from(self, plan: Sequence[PlannedStrike], start: int, targets: Sequence[BarTarget], timing: PlayTiming,
@@ -443,6 +449,7 @@ class Performer:
         self.lookout.reset()
         for action in actions:
             send = sent_at(action, lag)
+            self._follow_creep()
             self._glance(send)
             if action.kind == "strike":  # waiting at its bar: how far the arm hangs below its command
                 self.motion.learn_sag(action.sides)
@@ -459,6 +466,12 @@ class Performer:
                     p = plan[i]
                     self._tell(NoteStruck(self.robot.time(), p.bar, i, len(plan), p.note, p.side))
         return len(plan)
+
+    def _follow_creep(self) -> None:
+        """Each servoed arm's WristYaw turned by its beater's creep since its servo (creep.py)."""
+        if self.servo_enabled and self.estimates and self.T_torso_instrument is not None:
+            self.motion.wrist_turn.update(turns(self.creep, self.wrists.history, self.estimates,
+                                                self.T_torso_instrument, self.instrument, self.robot.time()))
 
     def _glance(self, before: float) -> None:
         """Watch the instrument while playing (a frame asked for, followed where the gap allows); raises Pause

@@ -18,6 +18,7 @@ from nao_guide.core.servo.thesis import DEFAULT_THESIS_SERVO, ThesisServoConfig
 from nao_guide.core.vision.beater import OURS as BEATER_OURS
 from nao_guide.core.vision.beater import BeaterDetectorConfig
 from nao_guide.core.vision.detector import Detection
+from nao_guide.performer.creep import DEFAULT_CREEP, CreepConfig
 from nao_guide.performer.moved import DEFAULT_WATCH, WatchConfig
 
 ServoMethod = Literal["ours", "thesis"]
@@ -64,6 +65,8 @@ class PlayConfig:
     """Moves between bars while playing: lifted and timed so the lagging arm clears the bars in between."""
     sag: SagConfig = DEFAULT_SAG
     """How the arms' sag under gravity is learnt from their encoders and taken off their commands."""
+    creep: CreepConfig = DEFAULT_CREEP
+    """How each beater's creep in the hand is followed from its blows and taken off its wrist."""
     start_gap: float = 0.4
     """From the arms reaching their first bars to the first strike."""
     poll: float = 0.02

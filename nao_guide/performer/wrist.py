@@ -23,6 +23,7 @@ later, and would look higher). A bar the ear did not hear struck had its head to
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -51,6 +52,11 @@ MAX_SHIFT = 0.04
 """A blow seen more than this (s) from its prediction is not the blow (a miss, a bad reading): left out."""
 PRESSED = 0.5
 """When its flick is stopped, a head has pressed its bar down this share of the bar's give."""
+HELD = 0.2
+"""A wrist that turned toward the bar at less than this share of its command's fastest never flicked: the
+head lay on the bar, or all but (measured in the lab, bench play trials 1 and 4, seed 0: free flicks and
+blows reached 0.23 to 0.34 of the command's speed; a worn arm's head lying on the lowest bar, 0.06, and
+resting just above it, 0.14)."""
 MISSED_STEP = 0.0015
 """A flick not stopped by its bar: its head waits this much (m) lower than where it would just have
 reached the bar at the flick's deepest."""
@@ -58,12 +64,14 @@ SAME_HEIGHTS = 0.0015
 """A new perception of the instrument that puts every bar's top within this (m) of where the blows were felt
 keeps their heights: slid or turned on the table (or seen again with a detection's scatter) the bars are
 as high as they were; tilted or lifted, they are not."""
+HISTORY = 400
+"""Strikes of each arm kept read (a song's worth several times over)."""
 MAX_HEIGHT_ERROR = 0.006
 """Height errors (m) are taken up to this size (a larger one is a bad reading, or a servo to do again)."""
 
 
 @dataclass
-class _Strike:
+class StrikeRead:
     start: float
     end: float
     """When the robot began the command and when it ends (robot time)."""
@@ -76,6 +84,8 @@ class _Strike:
     """The arm's posture before and after the flick."""
     latency: float = 0.0
     """The command latency it was sent early by (the robot's measure then)."""
+    command_speed: float = math.inf
+    """The command's fastest turn toward the bar (rad/s)."""
     reads: list[tuple[float, float]] = field(default_factory=list)
 
     def posture(self, at: float | None = None) -> np.ndarray | None:
@@ -89,6 +99,15 @@ class _Strike:
         else:
             q[WRIST_YAW] = float(np.interp(at, [r[0] for r in self.reads], [r[1] for r in self.reads]))
         return q
+
+    def held(self) -> bool:
+        """Whether the wrist never flicked: it turned toward the bar at less than HELD of its command's speed
+        (something held the head from the start)."""
+        if len(self.reads) < 3:
+            return False
+        t = np.array([r[0] for r in self.reads])
+        speed = self.sign * np.diff([r[1] for r in self.reads]) / np.maximum(np.diff(t), 1e-9)
+        return bool(np.max(speed) < HELD * self.command_speed)
 
     def stopped(self) -> float | None:
         """When the flick was stopped, if it was: in the first reading interval whose speed fell below
@@ -118,13 +137,13 @@ class Blow:
     reached: bool
 
 
-def _blow(strike: _Strike, instrument: Instrument, heard: Sequence[bool] | None) -> Blow | None:
+def _blow(strike: StrikeRead, instrument: Instrument, heard: Sequence[bool] | None) -> Blow | None:
     """A blow stopped on a bar heard struck: the head was on the bar (pressing into its give) when the flick
     was stopped (a stiff arm goes on pressing the head into the bar after). A bar the ear did not hear: the
     head stayed above it even at the flick's deepest. Otherwise: nothing known."""
     if heard is not None and not heard[strike.bar]:
         q = strike.posture()
-        return None if q is None else Blow(q, 0.0, False)
+        return None if q is None else Blow(q, 0.0, strike.held())
     stopped = strike.stopped()
     q = None if stopped is None else strike.posture(stopped)
     return None if q is None else Blow(q, -PRESSED * instrument.give, True)
@@ -144,7 +163,9 @@ class WristWatch:
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
-        self._strikes: dict[Side, list[_Strike]] = {}
+        self._strikes: dict[Side, list[StrikeRead]] = {}
+        self.history: dict[Side, list[StrikeRead]] = {}
+        """Every strike read, each arm's last HISTORY (creep.py follows the beaters' creep through them)."""
         self._on = False
         self.blows: dict[tuple[Side, int], Blow] = {}
         """What the last learning strike of each arm at each bar felt of its bar's height..."""
@@ -184,9 +205,14 @@ class WristWatch:
             wrist = action.angles[:, action.names.index(side.prefix + "WristYaw")]
             deepest = wrist[int(np.argmax(np.abs(wrist - wrist[-1])))]  # it ends on the hover it began from
             hover = action.angles[-1, [action.names.index(n) for n in arm_joint_names(side)]]
-            self._strikes.setdefault(side, []).append(_Strike(
-                action.time, action.time + float(action.times[-1]), report.notes[i].onset,
-                1.0 if deepest > wrist[-1] else -1.0, report.notes[i].planned.bar, hover.copy(), latency))
+            sign = 1.0 if deepest > wrist[-1] else -1.0
+            command_speed = float(np.max(sign * np.diff(wrist) / np.diff(action.times))) if len(wrist) > 1 else math.inf
+            read = StrikeRead(action.time, action.time + float(action.times[-1]), report.notes[i].onset, sign,
+                              report.notes[i].planned.bar, hover.copy(), latency, command_speed)
+            self._strikes.setdefault(side, []).append(read)
+            kept = self.history.setdefault(side, [])
+            kept.append(read)
+            del kept[:-HISTORY]
 
     def tick(self, now: float) -> None:
         """Read the wrists of the strikes running now."""
@@ -254,6 +280,8 @@ class WristWatch:
 
 
 __all__ = [
+    "HELD",
+    "HISTORY",
     "MAX_HEIGHT_ERROR",
     "MAX_SHIFT",
     "MIN_FLICK",
@@ -263,5 +291,6 @@ __all__ = [
     "STOPPED",
     "WATCH_POLL",
     "Blow",
+    "StrikeRead",
     "WristWatch",
 ]

@@ -59,7 +59,15 @@ class ListeningConfig:
     """Half-width of a bar's fundamental band in the damping check, as a share of the frequency."""
     min_gain_db: float = 0.0
     """A bar sounded when its share of the new power is at least this much over the room's noise power in
-    the whole analysis band (a tone fills few bins of it: a stroke at the simulated 0.3 m/s gains 10-30 dB)."""
+    the whole analysis band (a tone fills few bins of it: a stroke at the simulated 0.3 m/s gains 10-30 dB)..."""
+    soft_gain_db: float = -6.0
+    """... or, for a bar expected, at least this much, standing `stands_out_db` over every bar not expected
+    (the noise splits over all the bars alike): in bench play the softest right notes came 0.3 and 0.8 dB
+    under the noise, 10.7 and 17.5 dB over every other bar, and the missed notes 19 dB and more under it."""
+    stands_out_db: float = 10.0
+    other_gain_db: float = 3.0
+    """A bar not expected sounded only at least this much over the noise (bench play: in a soft stroke, 6.7
+    dB over the noise, a bar no beater touched came 1.9 dB over it with its fundamental standing out)."""
     second_ratio: float = 0.4
     """A second bar struck at least this share as hard as the hardest (`BarSounds.strength`) sounded
     too (a beater on two bars strikes both about alike; a brush of a neighbour on the way off is 15 dB
@@ -120,11 +128,16 @@ def check_note(samples: np.ndarray, sample_rate: int, onset: float, expected: tu
     db = 10.0 * np.log10(np.maximum(shares, 1e-30) / sound.noise)
     gain_db = float(db.max())
     strength = sounds.strength(shares)
-    heard = [int(i) for i in np.argsort(-strength) if db[i] >= config.min_gain_db
-             and (i in expected or _rang_itself(sound, int(i), shares[i], sounds, config))]
+    others = max((float(db[i]) for i in range(len(db)) if i not in expected), default=-math.inf)
+    heard = [int(i) for i in np.argsort(-strength)
+             if (i in expected and (db[i] >= config.min_gain_db or (
+                 db[i] >= config.soft_gain_db and db[i] >= others + config.stands_out_db)))
+             or (i not in expected and db[i] >= max(config.min_gain_db, config.other_gain_db)
+                 and _rang_itself(sound, int(i), shares[i], sounds, config))]
     if not heard:
         return NoteCheck(Heard.MISSED, expected, (), gain_db)
-    loud = [i for i in heard if strength[i] >= config.second_ratio * strength[heard[0]]]
+    # A bar expected that sounded is part of the stroke however hard (a chord's two arms strike unlike).
+    loud = [i for i in heard if i in expected or strength[i] >= config.second_ratio * strength[heard[0]]]
     struck = strokes(samples, sample_rate, onset, loud, sounds, config)
     first = struck[loud[0]].first
     sounded = tuple(i for i in loud if not struck[i].first > first + config.together)
