@@ -115,6 +115,22 @@ def test_a_neighbour_touched_a_little_later_is_not_part_of_the_stroke(instrument
     assert heard_at(audio, 0.5, (5,), instrument, sounds).heard is Heard.RIGHT
 
 
+def test_a_bar_still_ringing_swells_without_making_the_next_note_wrong(instrument, sounds) -> None:  # type: ignore[no-untyped-def]
+    """A bar struck just before that comes back softer than the note struck (a recorded bar's swell: here a
+    soft second stroke of it, in a phase of its ringing where it adds power) does not make the note wrong when the ear knows it rings (`ringing`); louder
+    than the note, or without the note's own bar, it still does."""
+    def played(*hits: tuple[float, int, float]) -> np.ndarray:
+        return render_performance([(t, instrument.bars[b], v) for t, b, v in hits], instrument, RATE, tail=1.0,
+                                  noise_level=0.003, seed=1)
+    swell = played((0.4, 8, SPEED), (0.9, 6, SPEED), (0.905, 8, 0.2))
+    assert heard_at(swell, 0.9, (6,), instrument, sounds).heard is Heard.WRONG
+    assert heard_at(swell, 0.9, (6,), instrument, sounds, ringing=(8,)).heard is Heard.RIGHT
+    louder = played((0.4, 8, SPEED), (0.9, 6, 0.12), (0.9, 8, SPEED))
+    assert heard_at(louder, 0.9, (6,), instrument, sounds, ringing=(8,)).heard is Heard.WRONG
+    instead = played((0.4, 8, SPEED), (0.9, 8, SPEED))
+    assert heard_at(instead, 0.9, (6,), instrument, sounds, ringing=(8,)).heard is not Heard.RIGHT
+
+
 def test_loud_room_noise_makes_a_note_missed_not_right(instrument, sounds) -> None:  # type: ignore[no-untyped-def]
     quiet = recording(instrument, [], noise=0.003)
     assert heard_at(quiet, 0.5, (6,), instrument, sounds).heard is Heard.MISSED

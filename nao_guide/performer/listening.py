@@ -26,6 +26,8 @@ from nao_guide.robot.base import Robot
 
 CHECK_SLACK = 0.01
 """The recording a note is checked on starts this much (s) before its window, so the window is all in it."""
+RINGING = 2.0
+"""Bars struck by the notes this long (s) before a note's window still ring in it (check_note's `ringing`)."""
 TUNING_BPM = 120.0
 """The learning strikes, one bar a beat: half a second apart, each heard over what still rings of the last."""
 Strike = tuple[np.ndarray, int, float, int]
@@ -74,6 +76,9 @@ class Listening:
         # Other notes whose sound falls inside this one's window may sound without making it wrong.
         soon = tuple(sorted({plan[j].bar for j, other in enumerate(report.notes) if j not in chord
                              and note.onset - cfg.listen_before < other.onset < note.onset + cfg.listen_after}))
+        ringing = tuple(sorted({plan[j].bar for j, other in enumerate(report.notes) if j not in chord
+                                and note.onset - RINGING <= other.onset <= note.onset - cfg.listen_before
+                                and not math.isnan(other.started)}))
         start = note.onset - cfg.listen_before - CHECK_SLACK
         samples, rate = self.ear.listen(start, self.robot.time())
         if self.learning is not None:
@@ -81,7 +86,8 @@ class Listening:
             return
         if self.sounds is None:
             return
-        check = check_note(samples, rate, note.onset - start, expected, self.instrument, self.sounds, soon, cfg)
+        check = check_note(samples, rate, note.onset - start, expected, self.instrument, self.sounds, soon, cfg,
+                           ringing)
         for j in chord:
             report.notes[j].check = check
         report.heard[check.heard.value] += 1

@@ -116,11 +116,14 @@ class NoteCheck:
 
 def check_note(samples: np.ndarray, sample_rate: int, onset: float, expected: tuple[int, ...],
                instrument: Instrument, sounds: BarSounds, allowed: tuple[int, ...] = (),
-               config: ListeningConfig = DEFAULT_LISTENING) -> NoteCheck:
+               config: ListeningConfig = DEFAULT_LISTENING, ringing: tuple[int, ...] = ()) -> NoteCheck:
     """Did the bar(s) `expected` sound at `onset` (seconds into `samples`), on time, and keep ringing, and
     nothing else? `sounds`: the bars' signatures as this robot hears them (`bar_sounds.learn`). Bars in
-    `allowed` (notes due just after this one) may sound without making it wrong. The recording should start
-    `config.listen_before` before the onset and go on `config.listen_after` past it."""
+    `allowed` (notes due just after this one) may sound without making it wrong; bars in `ringing` (struck
+    by the notes just before) only when as loud as the loudest expected one: a bar still ringing swells
+    and fades (bench play, the recorded glockenspiel: D6 struck half a second before came back 2 to 4 dB
+    under the bar struck, no beater near it). The recording should start `config.listen_before` before the
+    onset and go on `config.listen_after` past it."""
     if sounds.sample_rate != sample_rate:
         raise ValueError(f"the bar sounds were learned at {sounds.sample_rate} Hz, the recording is {sample_rate} Hz")
     sound = new_sound_spectrum(np.asarray(samples, float), sample_rate, onset - config.early, sounds.band)
@@ -143,7 +146,9 @@ def check_note(samples: np.ndarray, sample_rate: int, onset: float, expected: tu
     sounded = tuple(i for i in loud if not struck[i].first > first + config.together)
     if first > onset + config.late or struck[loud[0]].last < onset - config.early - config.frame / 2:
         return NoteCheck(Heard.MISSED, expected, sounded, gain_db)  # it came early or late: not this note
-    unexpected = [i for i in sounded if i not in expected and i not in allowed]
+    loudest = max(float(db[i]) for i in expected)
+    unexpected = [i for i in sounded if i not in expected and i not in allowed
+                  and not (i in ringing and db[i] < loudest)]
     if all(i in sounded for i in expected) and not unexpected:
         if _damped(samples, sample_rate, onset, expected, instrument, sounds, config,
                    sound.noise / len(sound.before)):
