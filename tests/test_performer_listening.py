@@ -117,8 +117,9 @@ def test_a_neighbour_touched_a_little_later_is_not_part_of_the_stroke(instrument
 
 def test_a_bar_still_ringing_swells_without_making_the_next_note_wrong(instrument, sounds) -> None:  # type: ignore[no-untyped-def]
     """A bar struck just before that comes back softer than the note struck (a recorded bar's swell: here a
-    soft second stroke of it, in a phase of its ringing where it adds power) does not make the note wrong when the ear knows it rings (`ringing`); louder
-    than the note, or without the note's own bar, it still does."""
+    soft second stroke of it, in a phase of its ringing where it adds power) does not make the note wrong
+    when the ear knows it rings (`ringing`); louder than the note, or without the note's own bar, it still
+    does."""
     def played(*hits: tuple[float, int, float]) -> np.ndarray:
         return render_performance([(t, instrument.bars[b], v) for t, b, v in hits], instrument, RATE, tail=1.0,
                                   noise_level=0.003, seed=1)

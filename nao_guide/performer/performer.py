@@ -60,7 +60,7 @@ from nao_guide.performer.schedule import (
     sent_at,
     shift,
 )
-from nao_guide.performer.servoing import drive, tell_result
+from nao_guide.performer.servoing import drive, kept_aim, tell_result
 from nao_guide.performer.watching import Eyes, HeadsSeen
 from nao_guide.performer.wrist import WristWatch
 from nao_guide.prompts import LANGUAGES, render, servo_words
@@ -197,9 +197,11 @@ class Performer:
         return Perception(False, None, False, message, last)
 
     # --- servoing ----------------------------------------------------------------------------------------
-    def servo(self, sides: Sequence[Side] = SIDES) -> ServoResult:
+    def servo(self, sides: Sequence[Side] = SIDES, again: bool = False) -> ServoResult:
         """Visual servoing of `sides` above the E bars (and a survey over their bars), or the thesis' servo
-        (`PlayConfig.servo_method`); the estimates are kept for targeting. Requires `perceive()` first."""
+        (`PlayConfig.servo_method`); the estimates are kept for targeting. Requires `perceive()` first.
+        `again`: a check of arms that were playing; one whose head is not seen this time (a dark bar, a dim
+        room) goes on with the aim it had (kept_aim)."""
         if self.T_torso_instrument is None:
             raise RuntimeError("perceive() must find the instrument before servoing")
         cfg = self.config
@@ -218,12 +220,16 @@ class Performer:
                               self.on_heads)
         self.servo_looks += looks
         self.motion.head_straight()
+        before = dict(self.estimates)
+        if again:
+            result = kept_aim(result, before)
         self.servo_result = result
         usable = result.usable()
         for side in sides:  # what this servo learnt, or nothing (a stale estimate must not aim the arm)
             if side in usable:
+                if usable[side] is not before.get(side):  # seen again: the creep counts from here
+                    self.creep.servoed(side, self.robot.time())
                 self.estimates[side] = usable[side]
-                self.creep.servoed(side, self.robot.time())
             else:
                 self.estimates.pop(side, None)
         tell_result(result, self.estimates, self.robot.time(), self._tell, self._say)
@@ -298,7 +304,7 @@ class Performer:
             which = " and ".join(s.value for s in sides)
             self._tell(Status(self.robot.time(), f"I did not hear every note of my {which} beater right: I check my "
                               "aim again"))
-            if not self.servo(sides).ok:
+            if not self.servo(sides, again=True).ok:
                 return False
             unheard = [i for i, ok in enumerate(self.bar_sounds.learned) if not ok] if self.bar_sounds else []
             if unheard and len(self.tunings) == 1:
@@ -501,7 +507,7 @@ class Performer:
                     self.wrists.forget(s)
             if sides:
                 report.reservos += 1
-                result = self.servo(sides)
+                result = self.servo(sides, again=True)
                 if not result.ok:
                     report.messages.extend(servo_words(self.lang, m) for m in result.messages)
                     return None

@@ -4,12 +4,13 @@ heads found in it, fed back to the servo until it has a result. The servo itself
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 
 import numpy as np
 
 from nao_guide.core.kinematics.bar_move import Head
 from nao_guide.core.nao_model import Side, arm_joint_names
-from nao_guide.core.servo import ArmEstimate, ArmStatus, ServoResult, ServoStep, VisualServo
+from nao_guide.core.servo import ArmEstimate, ArmStatus, ServoMessage, ServoResult, ServoStep, VisualServo
 from nao_guide.core.servo.thesis import ThesisServo
 from nao_guide.core.vision.beater import HOUGH, BeaterMethod
 from nao_guide.performer.events import PlayEvent, ServoProgress
@@ -55,4 +56,18 @@ def tell_result(result: ServoResult, estimates: Mapping[Side, ArmEstimate], now:
             say(f"beater_lost.{side.value}")
 
 
-__all__ = ["Travel", "drive", "tell_result"]
+def kept_aim(result: ServoResult, before: Mapping[Side, ArmEstimate]) -> ServoResult:
+    """A servo that checked arms already playing, with each whose head it did not see this time going on with
+    the estimate it had (`before`): the beater was seen and played with until now, and a head lost in dim
+    light is not a beater gone (bench play, a worn robot in the dark: its song stopped to ask for the beater
+    it held). Reported as not converged, with the "not over its bar" message, not the call for the beater."""
+    kept = {s for s, r in result.reports.items() if r.status is ArmStatus.NOT_SEEN and s in before}
+    if not kept:
+        return result
+    reports = {s: (replace(r, status=ArmStatus.NOT_CONVERGED, message=ServoMessage("not_over_bar", s))
+                   if s in kept else r) for s, r in result.reports.items()}
+    estimates = {**result.estimates, **{s: before[s] for s in kept}}
+    return replace(result, estimates=estimates, reports=reports)
+
+
+__all__ = ["Travel", "drive", "kept_aim", "tell_result"]
