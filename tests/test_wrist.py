@@ -129,6 +129,7 @@ def test_in_the_lab_the_notes_come_on_time_once_the_wrists_are_read() -> None:
             goal = targets[bar].q(side)
             performer.motion.settle(performer._travel({side: goal}, heads, 0.6, 0.3))
             held = parts.sim.encoder_angles(arm_joint_names(side))
+            goal = goal + np.eye(5)[4] * performer.motion.wrist_turn.get(side, 0.0)  # turned for the creep
             assert float(np.max(np.abs(held - goal))) < np.radians(0.1)
     finally:
         parts.close()

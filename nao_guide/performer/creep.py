@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,25 +25,9 @@ from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import arm_model
 from nao_guide.core.nao_model import BEATER_HEAD_RADIUS, Side
 from nao_guide.core.servo import ArmEstimate
+from nao_guide.performer.records import DEFAULT_CREEP, CreepConfig
+from nao_guide.performer.wrist import StrikeRead
 
-if TYPE_CHECKING:
-    from nao_guide.performer.wrist import StrikeRead  # (wrist.py imports records.py, which imports this)
-
-
-@dataclass(frozen=True)
-class CreepConfig:
-    """How the creep is followed. Metres, radians."""
-
-    min_blows: int = 8
-    """Blows felt since the arm's last servo before its creep is measured (fewer: the last rate, else none)."""
-    max_rate: float = 0.0005
-    """The most creep taken per strike (m of head height): more is not a beater creeping but a bad reading."""
-    max_turn: float = math.radians(3.0)
-    """The most WristYaw is turned for it (about 9 mm at the head; the targets keep 8 degrees of WristYaw's
-    range for the flick, which takes about 5): an arm that got there is servoed again before its next song."""
-
-
-DEFAULT_CREEP = CreepConfig()
 FULL = 0.999
 """A turn this share of `max_turn` has reached it (the rounding of the clamp)."""
 

@@ -43,10 +43,10 @@ class WatchConfig:
     """Ask for a frame at most this often while playing (s)."""
     distance: float = 0.002
     """The instrument moved when its centre is this far from its place while playing (m) ..."""
-    yaw: float = math.radians(1.0)
-    """... or turned this much from it (its frame's ends, 150 mm from the centre, 2.6 mm: a move of 3 mm
-    anywhere on it is caught; at 0.8 degrees, bench play's beaters brushing the bars 62 times without the
-    servo turned the still instrument's tracked pose by 0.81 degrees in two looks in a row) ..."""
+    yaw: float = math.radians(0.9)
+    """... or turned this much from it (a push turned by a degree is caught; at 0.8, bench play's beaters
+    brushing the bars 62 times without the servo turned the still instrument's tracked pose by 0.81 degrees
+    in two looks in a row) ..."""
     looks: int = 2
     """... in this many looks in a row."""
     reference_looks: int = 3

@@ -60,7 +60,7 @@ from nao_guide.performer.schedule import (
     sent_at,
     shift,
 )
-from nao_guide.performer.servoing import drive, kept_aim, tell_result
+from nao_guide.performer.servoing import adopt, drive, tell_result
 from nao_guide.performer.watching import Eyes, HeadsSeen
 from nao_guide.performer.wrist import WristWatch
 from nao_guide.prompts import LANGUAGES, render, servo_words
@@ -205,13 +205,10 @@ class Performer:
         if self.T_torso_instrument is None:
             raise RuntimeError("perceive() must find the instrument before servoing")
         cfg = self.config
-        servo: VisualServo | ThesisServo
-        if cfg.servo_method == "thesis":
-            servo = ThesisServo(self.T_torso_instrument, self.instrument, self.calibration, self.table,
-                                cfg.thesis_servo, sides=sides)
-        else:
-            servo = VisualServo(self.T_torso_instrument, self.instrument, self.calibration, self.table, cfg.servo,
-                                sides=sides, estimates=self.estimates or None)
+        servo = (ThesisServo(self.T_torso_instrument, self.instrument, self.calibration, self.table, cfg.thesis_servo,
+                             sides=sides) if cfg.servo_method == "thesis" else
+                 VisualServo(self.T_torso_instrument, self.instrument, self.calibration, self.table, cfg.servo,
+                             sides=sides, estimates=self.estimates or None))
         self._tell(ServoProgress(self.robot.time(), f"checking my aim with the {' and '.join(s.value for s in sides)} "
                                  "beater" + ("s" if len(sides) > 1 else "")))
         for side in sides:  # the looks see the beater as it sits now
@@ -220,18 +217,7 @@ class Performer:
                               self.on_heads)
         self.servo_looks += looks
         self.motion.head_straight()
-        before = dict(self.estimates)
-        if again:
-            result = kept_aim(result, before)
-        self.servo_result = result
-        usable = result.usable()
-        for side in sides:  # what this servo learnt, or nothing (a stale estimate must not aim the arm)
-            if side in usable:
-                if usable[side] is not before.get(side):  # seen again: the creep counts from here
-                    self.creep.servoed(side, self.robot.time())
-                self.estimates[side] = usable[side]
-            else:
-                self.estimates.pop(side, None)
+        self.servo_result = result = adopt(result, sides, self.estimates, again, self.creep, self.robot.time())
         tell_result(result, self.estimates, self.robot.time(), self._tell, self._say)
         return result
 
@@ -455,7 +441,9 @@ class Performer:
         self.lookout.reset()
         for action in actions:
             send = sent_at(action, lag)
-            self._follow_creep()
+            if self.servo_enabled and self.estimates:  # each arm's WristYaw turned by its beater's creep
+                self.motion.wrist_turn.update(turns(self.creep, self.wrists.history, self.estimates, self._pose(),
+                                                    self.instrument, self.robot.time()))
             self._glance(send)
             if action.kind == "strike":  # waiting at its bar: how far the arm hangs below its command
                 self.motion.learn_sag(action.sides)
@@ -472,12 +460,6 @@ class Performer:
                     p = plan[i]
                     self._tell(NoteStruck(self.robot.time(), p.bar, i, len(plan), p.note, p.side))
         return len(plan)
-
-    def _follow_creep(self) -> None:
-        """Each servoed arm's WristYaw turned by its beater's creep since its servo (creep.py)."""
-        if self.servo_enabled and self.estimates and self.T_torso_instrument is not None:
-            self.motion.wrist_turn.update(turns(self.creep, self.wrists.history, self.estimates,
-                                                self.T_torso_instrument, self.instrument, self.robot.time()))
 
     def _glance(self, before: float) -> None:
         """Watch the instrument while playing (a frame asked for, followed where the gap allows); raises Pause

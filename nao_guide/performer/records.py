@@ -18,7 +18,6 @@ from nao_guide.core.servo.thesis import DEFAULT_THESIS_SERVO, ThesisServoConfig
 from nao_guide.core.vision.beater import OURS as BEATER_OURS
 from nao_guide.core.vision.beater import BeaterDetectorConfig
 from nao_guide.core.vision.detector import Detection
-from nao_guide.performer.creep import DEFAULT_CREEP, CreepConfig
 from nao_guide.performer.moved import DEFAULT_WATCH, WatchConfig
 
 ServoMethod = Literal["ours", "thesis"]
@@ -31,6 +30,22 @@ class Ear(Protocol):
     """A microphone: samples of the robot-clock interval [start, end) and their rate."""
 
     def listen(self, start: float, end: float) -> tuple[np.ndarray, int]: ...
+
+
+@dataclass(frozen=True)
+class CreepConfig:
+    """How a beater's creep in the hand is followed (performer/creep.py). Metres, radians."""
+
+    min_blows: int = 8
+    """Blows felt since the arm's last servo before its creep is measured (fewer: the last rate, else none)."""
+    max_rate: float = 0.0005
+    """The most creep taken per strike (m of head height): more is not a beater creeping but a bad reading."""
+    max_turn: float = math.radians(3.0)
+    """The most WristYaw is turned for it (about 9 mm at the head; the targets keep 8 degrees of WristYaw's
+    range for the flick, which takes about 5): an arm that got there is servoed again before its next song."""
+
+
+DEFAULT_CREEP = CreepConfig()
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@ heads found in it, fed back to the servo until it has a result. The servo itself
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -13,6 +13,7 @@ from nao_guide.core.nao_model import Side, arm_joint_names
 from nao_guide.core.servo import ArmEstimate, ArmStatus, ServoMessage, ServoResult, ServoStep, VisualServo
 from nao_guide.core.servo.thesis import ThesisServo
 from nao_guide.core.vision.beater import HOUGH, BeaterMethod
+from nao_guide.performer.creep import Creep
 from nao_guide.performer.events import PlayEvent, ServoProgress
 from nao_guide.performer.motion import Motion
 from nao_guide.performer.watching import Eyes, HeadsSeen
@@ -70,4 +71,22 @@ def kept_aim(result: ServoResult, before: Mapping[Side, ArmEstimate]) -> ServoRe
     return replace(result, estimates=estimates, reports=reports)
 
 
-__all__ = ["Travel", "drive", "kept_aim", "tell_result"]
+def adopt(result: ServoResult, sides: Sequence[Side], estimates: dict[Side, ArmEstimate], again: bool, creep: Creep,
+          now: float) -> ServoResult:
+    """Take a servo of `sides` into `estimates`: what it learnt, or nothing (a stale estimate must not aim the
+    arm), an arm already playing whose head it did not see keeping its aim (`again`: `kept_aim`); each arm
+    seen starts its creep count (creep.py) at `now`. Returns the result as taken."""
+    if again:
+        result = kept_aim(result, estimates)
+    usable = result.usable()
+    for side in sides:
+        if side in usable:
+            if usable[side] is not estimates.get(side):  # seen again: the creep counts from here
+                creep.servoed(side, now)
+            estimates[side] = usable[side]
+        else:
+            estimates.pop(side, None)
+    return result
+
+
+__all__ = ["Travel", "adopt", "drive", "kept_aim", "tell_result"]

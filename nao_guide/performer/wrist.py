@@ -103,11 +103,13 @@ class StrikeRead:
     def held(self) -> bool:
         """Whether the wrist never flicked: it turned toward the bar at less than HELD of its command's speed
         (something held the head from the start)."""
-        if len(self.reads) < 3:
-            return False
+        return len(self.reads) >= 3 and bool(np.max(self._speeds()[2]) < HELD * self.command_speed)
+
+    def _speeds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The readings' times, the wrist's turn toward the bar from each to the next, and its speed then."""
         t = np.array([r[0] for r in self.reads])
-        speed = self.sign * np.diff([r[1] for r in self.reads]) / np.maximum(np.diff(t), 1e-9)
-        return bool(np.max(speed) < HELD * self.command_speed)
+        travel = self.sign * np.diff([r[1] for r in self.reads])
+        return t, travel, travel / np.maximum(np.diff(t), 1e-9)
 
     def stopped(self) -> float | None:
         """When the flick was stopped, if it was: in the first reading interval whose speed fell below
@@ -115,9 +117,7 @@ class StrikeRead:
         wrist travelled there at its fastest."""
         if len(self.reads) < 3:
             return None
-        t = np.array([r[0] for r in self.reads])
-        travel = self.sign * np.diff([r[1] for r in self.reads])
-        speed = travel / np.maximum(np.diff(t), 1e-9)
+        t, travel, speed = self._speeds()
         fastest = np.maximum.accumulate(speed)
         after = np.nonzero((fastest >= MIN_FLICK) & (speed < STOPPED * fastest))[0]
         if not len(after) or after[0] == 0:
