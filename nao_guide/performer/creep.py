@@ -40,14 +40,14 @@ class Creep:
     rate: dict[Side, float] = field(default_factory=dict)
     since: dict[Side, float] = field(default_factory=dict)
     """When each arm was last servoed (robot time): its head was where the estimate has it then."""
-    _heights: dict[int, float | None] = field(default_factory=dict)
-    """Each finished strike's height at its stop (by id), as the estimate since the last servo has it."""
+    _heights: dict[tuple[Side, float], float | None] = field(default_factory=dict)
+    """Each finished strike's height at its stop (by arm and start), as the estimate since the last servo has it."""
 
     def servoed(self, side: Side, now: float) -> None:
         """`side` was servoed at robot time `now`: its head is where the (new) estimate has it (its rate is
         kept: the hand and the beater are the same)."""
         self.since[side] = now
-        self._heights.clear()
+        self._heights = {k: h for k, h in self._heights.items() if k[0] is not side}
 
     def learn(self, side: Side, reads: list[StrikeRead], estimate: ArmEstimate, T_torso_instrument: np.ndarray,
               instrument: Instrument, now: float) -> float:
@@ -58,13 +58,14 @@ class Creep:
         for k, read in enumerate(reads):
             if read.end >= now:
                 continue
-            if id(read) not in self._heights:
+            key = (side, read.start)
+            if key not in self._heights:
                 stopped = read.stopped()
                 q = None if stopped is None else read.posture(stopped)
                 top = apply(T_torso_instrument, instrument.sweet_spot(read.bar))
-                self._heights[id(read)] = (None if q is None else float(T_torso_instrument[:3, 2] @ (
+                self._heights[key] = (None if q is None else float(T_torso_instrument[:3, 2] @ (
                     estimate.head(q) - top)) - BEATER_HEAD_RADIUS)
-            height = self._heights[id(read)]
+            height = self._heights[key]
             if height is not None:
                 points.append((k, height))
         if len(points) >= self.config.min_blows:
