@@ -22,16 +22,19 @@ STEP = math.radians(0.06)
 """Each blow stops the wrist this much farther toward the bar: the head rises a little each strike."""
 
 
-def reads(count: int, step: float, side: Side = LEFT, start: float = 0.0) -> list[SimpleNamespace]:
+def reads(count: int, step: float, side: Side = LEFT, start: float = 0.0, scatter: float = 0.0
+          ) -> list[SimpleNamespace]:
     """Strikes at BAR (the left arm's) or RIGHT_BAR whose flicks were stopped `step` farther each (a creeping
-    beater), read to the end. The left wrist flicks up toward the bar, the right one down."""
+    beater; `scatter`: each stop off by that much more, rad), read to the end. The left wrist flicks up toward
+    the bar, the right one down."""
     bar = BAR if side is LEFT else RIGHT_BAR
     sign = 1.0 if side is LEFT else -1.0
     hover = bar_targets(ACCEPTED.nominal_pose(), load_instrument())[bar].q(side)
     out = []
+    rng = np.random.default_rng(3)
     for k in range(count):
         stop = hover.copy()
-        stop[4] += sign * (0.05 + k * step)
+        stop[4] += sign * (0.05 + k * step + rng.normal(0.0, scatter))
 
         def posture(at: float | None = None, stop: np.ndarray = stop) -> np.ndarray:
             return stop
@@ -76,3 +79,16 @@ def test_too_few_blows_no_turn_a_servo_starts_the_count_again_and_the_turn_is_bo
     assert capped[LEFT] == pytest.approx(math.radians(1.0))
     assert crept_too_far(capped, steep.config) == {LEFT}
     assert crept_too_far({LEFT: math.radians(0.5)}, steep.config) == set()
+
+
+def test_blows_that_only_scatter_are_no_creep_and_a_creep_shows_through_the_scatter() -> None:
+    """Stops scattered by 0.4 degrees (about a millimetre at the head) with no trend: no turn; the same scatter
+    over the creep's 0.06 degrees a strike: found, within a third."""
+    estimate = ArmEstimate(LEFT)
+    T, instrument = ACCEPTED.nominal_pose(), load_instrument()
+    scatter = math.radians(0.4)
+    for count in (8, 12, 20):
+        still = turns(Creep(), {LEFT: reads(count, 0.0, scatter=scatter)}, {LEFT: estimate}, T, instrument, 100.0)
+        assert still[LEFT] == 0.0, count
+    creep = turns(Creep(), {LEFT: reads(40, STEP, scatter=scatter)}, {LEFT: estimate}, T, instrument, 100.0)
+    assert creep[LEFT] == pytest.approx(40 * STEP, rel=0.35)

@@ -28,6 +28,8 @@ from nao_guide.core.servo import ArmEstimate
 from nao_guide.performer.records import DEFAULT_CREEP, CreepConfig
 from nao_guide.performer.wrist import StrikeRead
 
+MIN_FIT = 4
+"""Fewest points a line and its slope's spread are fitted to (np.polyfit's covariance needs more than 3)."""
 FULL = 0.999
 """A turn this share of `max_turn` has reached it (the rounding of the clamp)."""
 
@@ -68,11 +70,14 @@ class Creep:
             height = self._heights[key]
             if height is not None:
                 points.append((k, height))
-        if len(points) >= self.config.min_blows:
+        if len(points) >= max(self.config.min_blows, MIN_FIT):
             k, h = np.array(points).T
             if float(np.ptp(k)) > 0:
-                slope = float(np.polyfit(k, h, 1)[0])
-                self.rate[side] = float(np.clip(-slope, 0.0, self.config.max_rate))
+                fit, cov = np.polyfit(k, h, 1, cov=True)
+                slope, spread = float(fit[0]), math.sqrt(max(float(cov[0, 0]), 0.0))
+                # A fall the blows' scatter could make is no creep (a beater that does not creep is left alone).
+                fall = -slope if -slope > self.config.significance * spread else 0.0
+                self.rate[side] = float(np.clip(fall, 0.0, self.config.max_rate))
         return self.rate.get(side, 0.0)
 
     def turn(self, side: Side, strikes: int, reads: list[StrikeRead], estimate: ArmEstimate) -> float:

@@ -38,6 +38,9 @@ class CreepConfig:
 
     min_blows: int = 8
     """Blows felt since the arm's last servo before its creep is measured (fewer: the last rate, else none)."""
+    significance: float = 2.0
+    """The heights' fall is taken as creep only when this many times its standard error (the blows scatter
+    by a millimetre: over eight of them a fall of 0.15 mm a strike comes of that alone)..."""
     max_rate: float = 0.0005
     """The most creep taken per strike (m of head height): more is not a beater creeping but a bad reading."""
     max_turn: float = math.radians(3.0)
