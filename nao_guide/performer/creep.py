@@ -20,13 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nao_guide.core.frames import apply
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.kinematics import arm_model
 from nao_guide.core.nao_model import BEATER_HEAD_RADIUS, Side
 from nao_guide.core.servo import ArmEstimate
 from nao_guide.performer.records import DEFAULT_CREEP, CreepConfig
-from nao_guide.performer.wrist import StrikeRead
+from nao_guide.performer.wrist import StrikeRead, head_above
 
 MIN_FIT = 4
 """Fewest points a line and its slope's spread are fitted to (np.polyfit's covariance needs more than 3)."""
@@ -64,9 +63,8 @@ class Creep:
             if key not in self._heights:
                 stopped = read.stopped()
                 q = None if stopped is None else read.posture(stopped)
-                top = apply(T_torso_instrument, instrument.sweet_spot(read.bar))
-                self._heights[key] = (None if q is None else float(T_torso_instrument[:3, 2] @ (
-                    estimate.head(q) - top)) - BEATER_HEAD_RADIUS)
+                self._heights[key] = None if q is None else head_above(estimate, q, T_torso_instrument, instrument,
+                                                                        read.bar)
             height = self._heights[key]
             if height is not None:
                 points.append((k, height))

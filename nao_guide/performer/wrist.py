@@ -149,6 +149,13 @@ def _blow(strike: StrikeRead, instrument: Instrument, heard: Sequence[bool] | No
     return None if q is None else Blow(q, -PRESSED * instrument.give, True)
 
 
+def head_above(estimate: ArmEstimate, q: np.ndarray, T_torso_instrument: np.ndarray, instrument: Instrument,
+               bar: int) -> float:
+    """How high (m) `estimate` has the head's lowest point above `bar`'s top with the arm at `q`."""
+    top = apply(T_torso_instrument, instrument.sweet_spot(bar))
+    return float(T_torso_instrument[:3, 2] @ (estimate.head(q) - top)) - BEATER_HEAD_RADIUS
+
+
 def same_heights(T_a: np.ndarray, T_b: np.ndarray, instrument: Instrument) -> bool:
     """Do the two instrument poses put every bar's top at the same height (along the first pose's normal,
     within SAME_HEIGHTS)? The heights the blows felt hold for both then."""
@@ -244,9 +251,8 @@ class WristWatch:
             return {}
         out = {}
         for (side, bar), blow in self.blows.items():
-            estimate = estimates.get(side) or ArmEstimate(side)
-            top = apply(T_torso_instrument, instrument.sweet_spot(bar))
-            believed = float(T_torso_instrument[:3, 2] @ (estimate.head(blow.posture) - top)) - BEATER_HEAD_RADIUS
+            believed = head_above(estimates.get(side) or ArmEstimate(side), blow.posture, T_torso_instrument,
+                                  instrument, bar)
             # A stopped blow only says the head was at least that low: an arm that goes on pressing the head
             # into the bar (a stiff one, the command well below the top) stops later, and looks higher.
             error = max(believed - blow.height, 0.0) if blow.reached else min(believed, 0.0) - MISSED_STEP
@@ -293,4 +299,5 @@ __all__ = [
     "Blow",
     "StrikeRead",
     "WristWatch",
+    "head_above",
 ]

@@ -191,16 +191,17 @@ def _arm_target(side: Side, estimate: ArmEstimate | None, hover: np.ndarray, sur
     solution, correction = corrected_solution(estimate, hover, table, lower)
     strike = plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
                          config=strike_config)
-    if T is None or strike_clearance(estimate, strike, T, instrument, bar) >= STICK_CLEARANCE:
+    gap = math.inf if T is None else strike_clearance(estimate, strike, T, instrument, bar)
+    if T is None or gap >= STICK_CLEARANCE:
         return solution, strike
-    q = clear_the_stick(estimate, solution.q, hover - np.array([0.0, 0.0, lower]),
-                        contact_posture(estimate, strike, T) - solution.q, T, instrument, bar)
-    correction = estimate.correction(q, lower)
-    moved = plan_strike(side, q, surface, normal, instrument.give, correction=correction, config=strike_config)
-    if strike_clearance(estimate, moved, T, instrument, bar) <= strike_clearance(estimate, strike, T, instrument, bar):
+    goal = hover - np.array([0.0, 0.0, lower])
+    q = clear_the_stick(estimate, solution.q, goal, contact_posture(estimate, strike, T) - solution.q, T,
+                        instrument, bar)
+    moved = plan_strike(side, q, surface, normal, instrument.give, correction=estimate.correction(q, lower),
+                        config=strike_config)
+    if strike_clearance(estimate, moved, T, instrument, bar) <= gap:
         return solution, strike
-    error = float(np.linalg.norm(estimate.head(q) - (hover - np.array([0.0, 0.0, lower]))))
-    return replace(solution, q=q, error=error), moved
+    return replace(solution, q=q, error=float(np.linalg.norm(estimate.head(q) - goal))), moved
 
 
 def clear_the_stick(estimate: ArmEstimate, q: np.ndarray, goal: np.ndarray, flick: np.ndarray,
