@@ -249,9 +249,8 @@ def test_a_wrong_sighting_is_not_believed_and_two_restart_the_estimate(table, in
     servo = VisualServo(ACCEPTED.nominal_pose(), instrument, CALIBRATION, table)
     step = servo.first()
     assert isinstance(step, ServoStep)
-    for _ in range(2):  # two good looks
-        step = servo.update(step, CAMERA, {s: see(TRUE_ARMS[s], c.q) for s, c in step.commands.items()})
-        assert isinstance(step, ServoStep)
+    step = servo.update(step, CAMERA, {s: see(TRUE_ARMS[s], c.q) for s, c in step.commands.items()})  # a good look
+    assert isinstance(step, ServoStep)
     command = step.commands[Side.LEFT]
     good = see(TRUE_ARMS[Side.LEFT], command.q)
     assert good.features is not None

@@ -9,6 +9,7 @@ import numpy as np
 
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.frames import apply, inverse
+from nao_guide.core.kinematics.sag import SagMap
 from nao_guide.core.nao_model import SIDES, Side
 from nao_guide.core.placement import ACCEPTED
 from nao_guide.core.servo import ArmEstimate, ArmStatus, ServoStep, VisualServo
@@ -42,21 +43,28 @@ def sighting(side: Side, held: np.ndarray) -> HeadSighting:
 
 
 def test_a_sagging_arm_converges_in_a_few_looks(table, instrument) -> None:  # type: ignore[no-untyped-def]
-    """With every joint sagging (its encoders reading it), each arm converges within three looks at its E
-    bar, its real head within 2.5 mm of the hover point. (Rebasing each command on the angles read instead
-    left the sag out again at every look: 8 looks and 3 to 5 mm off in the lab world.)"""
+    """With every joint sagging (its encoders reading it) and the sag read taken off the commands sent, as the
+    performer's motion does (SagMap: nothing is known of it before the first look), each arm converges
+    in two looks at its E bar, its real head within 2.5 mm of the hover point. (A step from the
+    command rather than the angles held fell short by the first look's sag, 7 to 10 mm in the lab world.)"""
     T = ACCEPTED.nominal_pose()
     servo = VisualServo(T, instrument, CALIBRATION, table)
+    sags = SagMap()
     step = servo.first()
     last: dict[Side, np.ndarray] = {}
+    now = 0.0
     while isinstance(step, ServoStep):
-        held = {s: c.q + sag(s, c.q) for s, c in step.commands.items()}
+        sent = {s: sags.command(s, c.q, now) for s, c in step.commands.items()}
+        held = {s: q + sag(s, q) for s, q in sent.items()}
+        for s in held:
+            sags.observe(s, now, sent[s], held[s])
         if step.phase == "servo":
             last.update(held)
         step = servo.update(step, CAMERA, {s: sighting(s, q) for s, q in held.items()}, held)
+        now += 1.0
     assert step.ok, step.messages
     for side in SIDES:
         assert step.reports[side].status is ArmStatus.OK
-        assert step.reports[side].iterations <= 3
+        assert step.reports[side].iterations <= 2  # from the command: 3
         hover = apply(T, instrument.hover_point(servo.points[side]))
         assert np.linalg.norm(REAL[side].head(last[side]) - hover) < 0.0025

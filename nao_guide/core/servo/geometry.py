@@ -155,14 +155,13 @@ def command_limits(estimate: ArmEstimate) -> tuple[np.ndarray, np.ndarray]:
 
 
 def local_step(estimate: ArmEstimate, q: np.ndarray, seen: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The command that moves a head seen at `seen` (with command `q`) onto `target`: one damped least-squares
-    step through the arm's Jacobian at `q`. It relies only on how the head moves, not on where the estimate
-    puts it, so a poorly known offset cannot send the arm astray."""
-    lower, upper = command_limits(estimate)
-    J = _head_jacobian(estimate, q, estimate.head(q))
-    error = np.asarray(target, float) - np.asarray(seen, float)
-    step = _damped_step(J, error)
-    return np.clip(np.asarray(q, float) + step, lower, upper)
+    """The command that moves a head seen at `seen` (the arm holding `q`) onto `target`: the estimate's head
+    moved from `q` by `target - seen`. It relies only on how the head moves, not on where the estimate puts
+    it, so a poorly known offset cannot send the arm astray; and it follows the motion through the model
+    (least-squares steps, not one linear step): from the first look, 30 mm above and up to 30 mm off, one
+    linear step left the head 8 to 15 mm off (bench play lab trials 4-7, seed 0), these 2 to 4 mm."""
+    moved = np.asarray(target, float) - np.asarray(seen, float)
+    return step_toward(estimate, q, estimate.head(np.asarray(q, float)) + moved, iterations=CORRECTION_STEPS)
 
 
 def reference_posture(side: Side, target: np.ndarray, table: ReachTable | None) -> np.ndarray:

@@ -99,12 +99,12 @@ class VisualServo:
         estimate = arm.estimate
         last = arm.last_q.get(bar)
         if arm.measured is not None and bar == self.points[side]:
-            # Servoing: from where the head was just seen, the smallest change of the command that closes
-            # the error (through the arm's Jacobian, as IBVS does), so the posture stays where the arm was
-            # seen. From the command, not the angles read: a loaded joint sits a little short of its
-            # command (a position servo of finite stiffness; the encoders see it), and a command rebased on
-            # the angles read leaves that sag out again at every look (measured in the lab world: 8 looks
-            # and still 3 to 5 mm off; from the command, 2 or 3).
+            # Servoing: from where the head was just seen, the smallest change of the posture that closes
+            # the error (through the arm's model, as IBVS does), so the posture stays where the arm was
+            # seen. From the angles the encoders read there, not the command: the motion layer takes each
+            # arm's sag off its commands once it has read it (core/kinematics/sag.py), but not on the first
+            # move, where the arm held 0.3 to 0.9 degrees off its command, and a step from the command
+            # fell 7 to 10 mm short of the bar (bench play lab trials 4-7, seed 0).
             q_seen, head_seen = arm.measured
             q = local_step(estimate, q_seen, head_seen, hover)
             arm.last_q[bar] = q
@@ -203,7 +203,7 @@ class VisualServo:
             if servoing and not (sighting is not None and sighting.found):
                 self._missed(arm, sighting)
         else:
-            self._learn(arm, obs, command, T_torso_camera, sighting, servoing)
+            self._learn(arm, obs, command, held, T_torso_camera, sighting, servoing)
         if servoing and arm.status is None and arm.iterations >= self.config.max_iterations:
             self._give_up(arm)
 
@@ -254,14 +254,14 @@ class VisualServo:
                 arm.status = ArmStatus.NOT_SEEN
                 arm.message = ServoMessage("not_seen", arm.side)
 
-    def _learn(self, arm: ArmState, obs: Observation, command: ArmCommand, T_torso_camera: np.ndarray,
+    def _learn(self, arm: ArmState, obs: Observation, command: ArmCommand, held: np.ndarray, T_torso_camera: np.ndarray,
                sighting: HeadSighting | None, servoing: bool) -> None:
         """Fit a look that found the head; at the servo point, converged once it is seen where wanted."""
         cfg = self.config
         arm.rejects = 0
         arm.lost = 0
         if servoing and sighting is not None and sighting.position_torso is not None:
-            arm.measured = (command.q.copy(), sighting.position_torso.copy())
+            arm.measured = (held.copy(), sighting.position_torso.copy())
         estimate = replace(arm.estimate, observations=(*arm.estimate.observations, obs))
         arm.estimate = fit(estimate, self.calibration, cfg)
         if servoing and len(arm.estimate.observations) > 1:

@@ -36,7 +36,7 @@ class ArmState:
     at: int | None = None
     """The bar the arm was last sent over."""
     measured: tuple[np.ndarray, np.ndarray] | None = None
-    """The last look at the arm over its servo point: (command, head position seen)."""
+    """The last look at the arm over its servo point: (the angles it held, head position seen)."""
     last_q: dict[int, np.ndarray] = field(default_factory=dict)
     """The last command for each bar."""
     survey: list[int] = field(default_factory=list)
