@@ -88,3 +88,49 @@ def test_a_settled_arm_has_its_sag_taken_off_every_key() -> None:
     np.testing.assert_allclose(times, planned.times)
     np.testing.assert_allclose(angles, planned.angles - SAG, atol=1e-9)
     np.testing.assert_allclose(angles[-1] + SAG, goal, atol=1e-9)  # where the arm will hang: the goal
+
+
+class StillHead:
+    """Just enough of a robot for head moves: each joint keeps its last command, time jumps."""
+
+    def __init__(self) -> None:
+        self.command = {"HeadYaw": 0.0}
+        self.now = 0.0
+        self.moves = 0
+
+    def joint_positions(self, names: tuple[str, ...]) -> np.ndarray:
+        return np.array([self.command[n] for n in names])
+
+    commanded_positions = joint_positions
+
+    def start_trajectory(self, names: tuple[str, ...], times: np.ndarray, angles: np.ndarray) -> float:
+        self.moves += 1
+        self.command.update(zip(names, np.asarray(angles, float)[-1], strict=True))
+        return self.now + float(times[-1])
+
+    def time(self) -> float:
+        return self.now
+
+    def wait_until(self, t: float) -> None:
+        self.now = t
+
+
+def test_a_head_already_where_a_look_wants_it_is_left_still() -> None:
+    """Every move lands a joint a little differently (a worn robot's 0.4 degrees turn the image by 4 px), so
+    the head is turned only when a look wants it elsewhere, or when it was not moved by us before (its
+    gears' play unknown)."""
+    robot = StillHead()
+    motion = Motion(robot, DEFAULT_PLAY, lambda: None)  # type: ignore[arg-type]
+    instrument = load_instrument()
+    _, bars = setting(instrument, ACCEPTED.nominal_pose())
+    normal = np.array([0.0, 0.0, 1.0])
+
+    def look(yaw: float) -> bool:
+        return "HeadYaw" in motion.travel({}, {}, 0.5, 0.1, bars, normal, yaw)
+
+    assert look(0.0)  # straight already, but from where? Arrive from one side first
+    assert not look(0.0) and not look(0.0)
+    assert look(0.3) and not look(0.3)
+    moves = robot.moves
+    motion.head_straight()
+    assert robot.moves == moves + 1 and not look(0.0)

@@ -103,10 +103,16 @@ class Motion:
         self.head_approached = True
         return self.start(names, np.array([HEAD_VIA * duration, duration]), np.vstack([via, goal]))
 
+    def _head_to_move(self, yaw: float) -> bool:
+        """Must the head turn to `yaw`? Not if our last move left it there: every move of a joint lands it
+        a little differently (a worn robot's 0.4 degrees turn the image by 4 px, the heads seen by 2 mm),
+        so a head left still keeps the camera where the looks before saw from."""
+        now = float(self.robot.commanded_positions(("HeadYaw",))[0])
+        return abs(now - yaw) > HEAD_STRAIGHT or not self.head_approached
+
     def head_straight(self) -> None:
         """Turn the head back to looking straight ahead (where the instrument was perceived from)."""
-        yaw = float(self.robot.joint_positions(("HeadYaw",))[0])
-        if abs(yaw) > HEAD_STRAIGHT or not self.head_approached:
+        if self._head_to_move(0.0):
             self.move(("HeadYaw",), np.zeros(1), self.config.servo_move_speed, minimum=0.2)
             self.settle(("HeadYaw",))
 
@@ -142,7 +148,7 @@ class Motion:
         config = replace(self.config.moves, speed_fraction=speed, shortest=minimum)
         end = self.robot.time()
         names: list[str] = []
-        if head_yaw is not None:
+        if head_yaw is not None and self._head_to_move(head_yaw):
             end = max(end, self._head_move(("HeadYaw",), np.array([head_yaw]), speed, minimum))
             names.append("HeadYaw")
         for side, goal in goals.items():
