@@ -222,6 +222,35 @@ def test_a_head_hidden_on_its_own_shadow_is_looked_for_higher_up(table, instrume
     assert result.reports[Side.LEFT].status is ArmStatus.OK, result.messages
 
 
+def test_a_survey_bar_not_seen_is_looked_at_once_more_from_higher_up(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """In dim light a head low over the bars sits on its own shadow: a survey look that does not find it is
+    taken again from `survey_retry_height` higher, once; a bar not seen then either is left."""
+    T = ACCEPTED.nominal_pose()
+    servo = VisualServo(T, instrument, CALIBRATION, table)
+    up = T[:3, 2]
+    low = servo.config.survey_height + 0.5 * servo.config.survey_retry_height
+
+    def seen(side: Side, step: ServoStep) -> bool:
+        if step.phase != "survey" or side is not Side.LEFT:
+            return True
+        command = step.commands[side]
+        height = (TRUE_ARMS[side].head(command.q) - apply(T, instrument.hover_point(command.bar))) @ up
+        return bool(height > low) and command.bar != 0  # bar 0 is never seen
+
+    result, steps = run(servo, TRUE_ARMS, in_view=seen)
+    assert result.ok, result.messages
+    looks: dict[int, list[float]] = {}
+    for step in steps:
+        command = step.commands.get(Side.LEFT)
+        if step.phase == "survey" and command is not None:
+            looks.setdefault(command.bar, []).append(float(command.wanted_head @ up))
+    assert looks and all(len(heights) == 2 for heights in looks.values())  # each again, once
+    for heights in looks.values():
+        assert heights[1] - heights[0] == pytest.approx(servo.config.survey_retry_height)
+    surveyed = {o.bar for o in servo.estimates[Side.LEFT].observations if o.phase == "survey"}
+    assert surveyed == set(looks) - {0}
+
+
 def test_a_head_beyond_the_image_edge_is_looked_for_with_the_head_turned(table, instrument) -> None:  # type: ignore[no-untyped-def]
     """A beater held far out puts its head beyond the image's left edge: after a miss the robot turns its
     head toward that arm, servos it there, and turns back for the other arm and the survey."""

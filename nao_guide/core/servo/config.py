@@ -52,6 +52,11 @@ class ServoConfig:
     estimate has not seen the arm at those bars yet (off there by up to 5 mm), and a head moved low between
     bars it has not been seen over brushed them (bench play lab trial 5: 27 stray contacts in the survey's
     moves at the hover height). What the look sees belongs to the posture it was taken in either way."""
+    survey_retry_height: float = 0.025
+    """A survey bar whose look did not find the head is looked at once more, this much higher (m): in dim
+    light a head low over the bars sits on its own shadow (bench play lab trial 3, worn, dark, seed 0: the
+    left arm seen over none of its three survey bars, a third of its edge clear; its estimate 8 mm off in
+    height over the bars it was not seen at)."""
     survey_margin_px: float = 24.0
     """A survey bar is looked at with the head straight only if the head, hovering there, is this far
     inside the image all round (about 10 mm: an uncorrected head is off by as much, and a head cut by the

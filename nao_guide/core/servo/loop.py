@@ -200,8 +200,13 @@ class VisualServo:
         obs = self._observation(arm, step, command, T_torso_camera, sighting, held)
         arm.widen = obs is None
         if obs is None:
-            if servoing and not (sighting is not None and sighting.found):
+            found = sighting is not None and sighting.found
+            if servoing and not found:
                 self._missed(arm, sighting)
+            elif (not servoing and not found and command.bar != self.points[arm.side]  # (not out of the way)
+                  and command.bar not in arm.survey_raised):
+                arm.survey_raised.add(command.bar)
+                arm.survey.insert(0, command.bar)  # again, from higher up
         else:
             self._learn(arm, obs, command, held, T_torso_camera, sighting, servoing)
         if servoing and arm.status is None and arm.iterations >= self.config.max_iterations:
@@ -322,7 +327,9 @@ class VisualServo:
                 if alone and commands:
                     break  # a look with the head turned toward this arm comes on its own, next
                 arm.survey.pop(0)
-                found = self._command(side, bar, self.config.survey_height)
+                cfg = self.config
+                found = self._command(side, bar, cfg.survey_height
+                                      + (cfg.survey_retry_height if bar in arm.survey_raised else 0.0))
                 if found is not None:
                     commands[side] = found
                     turn_for = side if alone else None

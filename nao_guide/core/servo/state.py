@@ -43,6 +43,8 @@ class ArmState:
     """Survey bars still to look at."""
     survey_turned: set[int] = field(default_factory=set)
     """Survey bars seen only with the head turned toward the arm (looked at alone)."""
+    survey_raised: set[int] = field(default_factory=set)
+    """Survey bars looked at again from higher up, after a look that did not find the head there."""
     carried: int = 0
     """Looks the estimate brought from earlier servos (the first of its observations)."""
 
