@@ -4,6 +4,8 @@ past it); one well outside is refused."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from nao_guide.core.frames import instrument_pose
@@ -38,4 +40,13 @@ def test_seen_a_little_past_the_side_it_plays_there_if_it_reaches(beyond: float,
         assert (performer.T_torso_instrument is not None) is played
     finally:
         robot.close()
+
+
+@pytest.mark.parametrize(("beyond_deg", "near"), [(2.5, True), (6.0, False)])
+def test_seen_turned_a_little_past_the_region_it_is_near(beyond_deg: float, near: bool) -> None:
+    """A worn robot's head and camera mount turn what it sees by up to 3 degrees: a placement seen turned
+    that much past the region may be inside it (and is played if every bar is within reach)."""
+    turn = ACCEPTED.yaw_tolerance + math.radians(beyond_deg)
+    seen = instrument_pose(ACCEPTED.nominal_x, 0.0, ACCEPTED.nominal_height, turn)
+    assert not ACCEPTED.contains(seen) and ACCEPTED.near(seen) is near
 

@@ -26,7 +26,10 @@ class RegionMargin:
     distance: float = 0.008
     """Metres, along x, y and in height: the camera's mount and head-joint errors bias a lab robot's
     estimate by 2-9 mm (bench vision)."""
-    yaw: float = math.radians(2.0)
+    yaw: float = math.radians(3.0)
+    """Radians: a worn robot's head joints (up to 1.5 degrees) and the camera's mount (up to 1.5) turn what
+    it sees by up to 3 degrees (bench play lab trial 11, seed 0, a worn robot: a placement turned 4.5
+    degrees seen at 7.6, and refused at a margin of 2)."""
 
 
 NEAR_MARGIN = RegionMargin()
