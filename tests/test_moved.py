@@ -2,6 +2,7 @@
 
 import math
 import os
+from dataclasses import replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -51,6 +52,23 @@ def test_a_push_of_3_mm_or_a_degree_is_caught_in_two_looks(dx: float, dy: float,
     assert not w.seen(look(5, dx, dy, turn))
     assert w.seen(look(6, dx, dy, turn))
     assert w.glances[-1].moved
+
+
+def test_only_looks_found_afresh_decide_a_move() -> None:
+    """A look followed from the last one (optical flow) that puts the instrument away asks for the next look
+    to be found afresh; two such followed looks are no alarm (a still instrument's flow drifted 4 mm under
+    the moving arms), a push seen by detection twice is."""
+    asked: list[int] = []
+    x, y, yaw = PLACE
+    w = MoveWatch(instrument_pose(x, y, -0.02, yaw), WatchConfig(), doubt=lambda: asked.append(1))
+    for k in range(4):
+        assert not w.seen(look(k))
+    assert not w.seen(look(4, 0.004)) and not w.seen(look(5, 0.004))  # followed looks that drifted
+    assert len(asked) == 2
+    assert not w.seen(replace(look(6), mode="detect"))  # found afresh: where it was
+    assert not w.seen(replace(look(7, 0.004), mode="detect"))
+    assert w.seen(replace(look(8, 0.004), mode="detect"))  # pushed: found so twice in a row
+    assert len(asked) == 4
 
 
 def test_the_place_is_the_looks_own_not_the_targeted_pose() -> None:

@@ -183,6 +183,22 @@ def test_tracking_follows_a_moving_instrument_at_camera_rate(world, ours):
     assert float(np.median(times)) < 0.5 * first.elapsed_s
 
 
+def test_a_rewound_tracker_follows_from_the_frame_it_found_the_instrument_on(world, ours):
+    """`rewind` (the moved check's doubt about a pose carried from frame to frame): the next frame is
+    followed from the detection's frame, so it sees the instrument's whole move since then at once."""
+    tracker = InstrumentTracker(ours)
+    assert tracker.update(frame_at(world, instrument_pose(0.2, 0.0, Z, 0.0))).found
+    for k in range(3):
+        assert tracker.update(frame_at(world, instrument_pose(0.2 + 0.002 * (k + 1), 0.0, Z, 0.0))).mode == "track"
+    tracker.rewind()
+    T = instrument_pose(0.208, 0.0, Z, 0.0)
+    det = tracker.update(frame_at(world, T))
+    assert det.found and det.mode == "track" and errors(det, T)[0] < 2.0
+    tracker.reset()
+    tracker.rewind()  # nothing to rewind to: the next frame is found afresh
+    assert tracker.update(frame_at(world, T)).mode == "detect"
+
+
 def test_tracking_falls_back_to_detection_when_the_instrument_is_taken_away_and_put_back(world, ours):
     tracker = InstrumentTracker(ours)
     assert tracker.update(frame_at(world, instrument_pose(0.2, 0.0, Z, 0.0))).found

@@ -85,6 +85,13 @@ class MoveWatch:
     T_targeted: np.ndarray
     config: WatchConfig = field(default_factory=WatchConfig)
     glances: list[Glance] = field(default_factory=list)
+    doubt: Callable[[], None] | None = None
+    """Asks for the next look to be followed straight from the frame the instrument was found on (the
+    Lookout's tracker rewound). Given it, a look followed from look to look that puts the instrument away
+    does not count, it only asks for that: optical flow carried over a second of the arms moving in front of
+    the bars put the still instrument 4 mm off and turned 0.9 degrees, twice in a row (bench play lab trial
+    15, worn, seed 0). Without it, every look counts."""
+    _doubted: bool = False
     _seen: list[np.ndarray] = field(default_factory=list)
     _place: np.ndarray | None = None
     _beyond: int = 0
@@ -112,7 +119,11 @@ class MoveWatch:
         if not far and len(self._seen) < c.reference_looks:  # the place: the median of the first looks
             self._seen.append(pose)
             self._place = np.median(np.array(self._seen), axis=0)
-        self._beyond = self._beyond + 1 if far else 0
+        counts = self.doubt is None or det.mode == "detect" or self._doubted
+        self._beyond = (self._beyond + 1 if counts else self._beyond) if far else 0
+        self._doubted = far and self.doubt is not None
+        if self._doubted and self.doubt is not None:
+            self.doubt()  # the next look from the frame it was found on (and the one after, while it stays away)
         glance = Glance(det.time, True, shift, turn, det.mode, moved=self._beyond >= c.looks)
         self.glances.append(glance)
         return glance.moved

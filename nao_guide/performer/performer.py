@@ -437,7 +437,7 @@ class Performer:
         actions = in_sending_order(schedule(plan, start, targets, timing, t0, cfg.listening.listen_after), lag)
         for note in report.notes[start:]:
             note.onset = t0 + note.planned.time - part[0].time
-        self.move_watch = MoveWatch(self._pose(), cfg.moved, self.glances)
+        self.move_watch = MoveWatch(self._pose(), cfg.moved, self.glances, self.lookout.tracker.rewind)
         self.lookout.reset()
         for action in actions:
             send = sent_at(action, lag)

@@ -10,7 +10,7 @@ frame is a full detection. A full detection also runs every `verify_every_s` so 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -67,6 +67,8 @@ class InstrumentTracker:
         self.detector = detector
         self.config = config or TrackingConfig()
         self._state: _State | None = None
+        self._seed: _State | None = None
+        """The state as the last full detection left it (`rewind`)."""
         self._criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, LK_MAX_ITERATIONS, LK_EPSILON)
 
     @property
@@ -75,6 +77,14 @@ class InstrumentTracker:
 
     def reset(self) -> None:
         self._state = None
+        self._seed = None
+
+    def rewind(self) -> None:
+        """Follow the next frame from the frame of the last full detection, not from the last one followed:
+        a pose carried from frame to frame can drift (points dragged by an arm passing over the bars), one
+        followed straight from the detection's frame cannot build that up."""
+        if self._seed is not None:
+            self._state = replace(self._seed)
 
     def update(self, frame: CameraFrame) -> Detection:
         s = self._state
@@ -96,12 +106,13 @@ class InstrumentTracker:
         """Follow the instrument from `det`, a full detection made on `frame` (elsewhere: the performer found
         it with its arms out of the view and follows it from there while playing)."""
         if not det.found or det.support is None or det.T_camera_instrument is None:
-            self._state = None
+            self.reset()
             return
         gray = to_gray(frame.bgr)
         px, xy = det.support.image_px.astype(np.float32), det.support.plane_xy
         self._state = _State(gray, px, xy, det.T_camera_instrument, det.quality.keyframe, frame.time)
         self._replenish(self._state)
+        self._seed = replace(self._state)
 
     # --- one tracked frame --------------------------------------------------------------------------------
     def _track(self, frame: CameraFrame, s: _State) -> Detection:
