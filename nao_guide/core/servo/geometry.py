@@ -190,8 +190,10 @@ def _arm_target(side: Side, estimate: ArmEstimate | None, hover: np.ndarray, sur
     solution, correction = corrected_solution(estimate, hover, table, lower)
     strike = plan_strike(side, solution.q, surface, normal, instrument.give, correction=correction,
                          config=strike_config)
-    gap = math.inf if T is None else strike_clearance(estimate, strike, T, instrument, bar)
-    if T is None or gap >= STICK_CLEARANCE:
+    if T is None:
+        return solution, strike
+    gap = strike_clearance(estimate, strike, T, instrument, bar)
+    if gap >= STICK_CLEARANCE:
         return solution, strike
     goal = hover - np.array([0.0, 0.0, lower])
     q = clear_the_stick(estimate, solution.q, goal, contact_posture(estimate, strike, T) - solution.q, T,

@@ -317,6 +317,7 @@ class VisualServo:
 
     def _survey_commands(self) -> tuple[dict[Side, ArmCommand], Side | None]:
         """The next survey bar of each arm, and the arm to turn the head toward (its bar is looked at alone)."""
+        cfg = self.config
         commands: dict[Side, ArmCommand] = {}
         turn_for: Side | None = None
         for side in self.sides:
@@ -327,7 +328,6 @@ class VisualServo:
                 if alone and commands:
                     break  # a look with the head turned toward this arm comes on its own, next
                 arm.survey.pop(0)
-                cfg = self.config
                 found = self._command(side, bar, cfg.survey_height
                                       + (cfg.survey_retry_height if bar in arm.survey_raised else 0.0))
                 if found is not None:
