@@ -307,6 +307,29 @@ def test_a_wrong_sighting_is_not_believed_and_two_restart_the_estimate(table, in
     assert len(kept) == 1 and np.allclose(kept[0].features, bogus2.features)  # only what is seen now
 
 
+def test_a_head_seen_below_the_bars_is_not_the_head(table, instrument) -> None:  # type: ignore[no-untyped-def]
+    """Something round and dark at the table's height (in the dark, the head's shadow or clutter) is not
+    taken for a head the arm holds over the bars, not even as the first look: it counts as not seen, the
+    estimate is left as it was, and the arm is servoed from the looks that do see its head."""
+    T = ACCEPTED.nominal_pose()
+    servo = VisualServo(T, instrument, CALIBRATION, table)
+    step = servo.first()
+    assert isinstance(step, ServoStep)
+    command = step.commands[Side.LEFT]
+    low = TRUE_ARMS[Side.LEFT].head(command.q) - 0.054 * T[:3, 2]  # 54 mm below the head: on the table
+    features = sphere_features(apply(inverse(CAMERA), low), CALIBRATION)
+    decoy = HeadSighting(Side.LEFT, True, features[:2], features[:2], features[2], apply(inverse(CAMERA), low),
+                         low, features, 0.9, 0.2)
+    step2 = servo.update(step, CAMERA, {s: (decoy if s is Side.LEFT else see(TRUE_ARMS[s], c.q))
+                                        for s, c in step.commands.items()})
+    left = servo.arms[Side.LEFT]
+    assert not left.estimate.observations and left.misses == 1 and not left.seen
+    assert "below the bars' top" in left.reason
+    assert isinstance(step2, ServoStep)
+    result, _ = run(servo, TRUE_ARMS)
+    assert result.reports[Side.LEFT].status is ArmStatus.OK, result.messages
+
+
 def test_correction_never_asks_a_joint_beyond_its_limits(table, instrument) -> None:  # type: ignore[no-untyped-def]
     servo = VisualServo(ACCEPTED.nominal_pose(), instrument, CALIBRATION, table)
     result, steps = run(servo, TRUE_ARMS, np.random.default_rng(1), pixel_noise=0.2, motor_noise=0.0006)
@@ -351,8 +374,12 @@ def test_a_joint_held_short_of_its_command_is_fitted_with_the_angle_it_holds(tab
         command = step.commands[Side.LEFT].q
         q = held(command)
         stopped += int(float(np.max(np.abs(q - command))) > 1e-6)
+        # (Past the stop, the outermost survey bars' heads would sink into the bars: no real arm gets there,
+        # and a head seen below the bars' top is not believed.)
+        possible = float(apply(inverse(T), real.head(q))[2]) >= 0.0
         step = servo.update(step, CAMERA, {Side.LEFT: see(real, q)}, {Side.LEFT: q})
-        assert servo.estimates[Side.LEFT].observations[-1].q == pytest.approx(q)
+        if possible:
+            assert servo.estimates[Side.LEFT].observations[-1].q == pytest.approx(q)
     assert stopped >= 3
     assert step.reports[Side.LEFT].status is ArmStatus.OK
     assert servo.arms[Side.LEFT].restarts == 0

@@ -38,7 +38,7 @@ from nao_guide.core.servo.report import (
     given_up,
 )
 from nao_guide.core.servo.state import ArmState
-from nao_guide.core.vision.beater import HeadSighting, sphere_features
+from nao_guide.core.vision.beater import HeadSighting, NotSeen, sphere_features
 from nao_guide.core.vision.calibration import Calibration
 
 REJECTS_TO_RESTART = 2
@@ -48,6 +48,11 @@ SEARCH_WIDENING = 0.5
 """An arm not seen yet is searched for this much (of `search_radius`) farther out per miss."""
 ALONG_THE_STICK = 0.7
 """A grip offset at least this share along the stick is told as "too far out/in", else as a distance."""
+LOWEST_SEEN = 0.0
+"""A head seen with its centre lower than this (m) above the bars' top is something else: over the bars a
+head cannot be lower than its radius (12.5 mm) less the bar's give, and the detector's depth errors are 2-6
+mm. Measured: demo --random visit 45 (seed 0, dark) took a dark patch 54 mm below the left head (at the
+table's height) for it, moved the arm 50 mm up after it and never saw the head again (0 of 17 notes)."""
 
 
 class VisualServo:
@@ -181,7 +186,7 @@ class VisualServo:
         look saw belongs to the angles the arm really holds; without them the commands are taken as held."""
         for side, command in step.commands.items():
             held = np.asarray(joints[side], float).copy() if joints and side in joints else command.q.copy()
-            self._take_in(self.arms[side], step, command, T_torso_camera, sightings.get(side), held)
+            self._take_in(self.arms[side], step, command, T_torso_camera, self._possible(sightings.get(side)), held)
         if step.head_yaw == 0.0:
             self._camera0 = T_torso_camera.copy()
         self._check_grip()
@@ -190,6 +195,16 @@ class VisualServo:
             return servoing
         surveying = self._next_survey_step(T_torso_camera)
         return surveying if surveying is not None else self.result()
+
+    def _possible(self, sighting: HeadSighting | None) -> HeadSighting | None:
+        """The sighting, or, where it puts the head below the bars' top (`LOWEST_SEEN`), the same not found."""
+        if sighting is None or not sighting.found or sighting.position_torso is None:
+            return sighting
+        height = float(apply(inverse(self.T), sighting.position_torso)[2])
+        if height >= LOWEST_SEEN:
+            return sighting
+        return replace(sighting, found=False, reason=NotSeen.WEAK,
+                       message=f"what looked like the head was {-height * MM_PER_M:.0f} mm below the bars' top")
 
     def _take_in(self, arm: ArmState, step: ServoStep, command: ArmCommand, T_torso_camera: np.ndarray,
                  sighting: HeadSighting | None, held: np.ndarray) -> None:
