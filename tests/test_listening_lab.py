@@ -90,3 +90,37 @@ def test_the_lab_ear_agrees_with_what_happened_note_by_note(seed: int) -> None:
     agree = sum(truth is h for truth, h in heard)
     assert agree >= len(heard) - 1, [(t.value, h.value) for t, h in heard if t is not h]
     assert not any(h is Heard.RIGHT and truth is not Heard.RIGHT for truth, h in heard)
+
+
+def test_a_learning_strike_heard_with_a_voice_at_another_bar_s_pitch_was_struck_but_is_not_learned() -> None:
+    """A visitor's voice at C5's pitch as F5 is struck: the ear does not learn F5's sound from that strike
+    (it cannot tell the voice from a second bar touched), but it did hear F5 struck (`struck`: the head
+    reached the bar, which the wrists' heights take in); a bar not struck at all is neither."""
+    instrument = load_instrument()
+    scenario = default_scenario("lab")
+    rate = scenario.sound.sample_rate_hz
+    sound = LabSound(scenario.sound, instrument, scenario.seed, rate, scenario.sound.room_noise)
+    voiced, silent = 3, 5
+    events: list[HitEvent] = []
+    for bar in range(len(instrument.bars)):
+        if bar != silent:
+            _strike(events, 1.0 + 0.5 * bar, (bar,), 0.3)
+    cfg = DEFAULT_LISTENING
+    strikes = []
+    for bar in range(len(instrument.bars)):
+        t = 1.0 + 0.5 * bar
+        start = t - cfg.listen_before - 0.01
+        samples = sound.record(events, start, t + cfg.listen_after).astype(float)
+        if bar == voiced:
+            after = np.arange(len(samples)) / rate - (t - start)
+            burst = (after >= -0.02) & (after < 0.12)
+            # (0.5 % of the window's power: what F5's strike adds in its band is a small part of the ringing
+            # bars before it; this puts the voice's at 0.45 of it)
+            level = float(np.sqrt(2 * 0.005 * np.mean(samples[(after >= 0) & (after < 0.16)] ** 2)))
+            samples = samples + burst * level * np.sin(2 * np.pi * instrument.bars[0].frequency * after)
+        strikes.append((samples, t - start, bar))
+    sounds = learn_bar_sounds(strikes, instrument, rate)
+    assert not sounds.learned[voiced] and sounds.struck[voiced]
+    assert not sounds.learned[silent] and not sounds.struck[silent]
+    others = [b for b in range(len(instrument.bars)) if b not in (voiced, silent)]
+    assert all(sounds.learned[b] and sounds.struck[b] for b in others)

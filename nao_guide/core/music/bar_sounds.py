@@ -145,6 +145,9 @@ class BarSounds:
     sustain: tuple[float, ...] = ()
     """Each bar's share of its fundamental's energy still ringing a little after a free strike (the ear's
     damping check, `listening.learn_bar_sounds`); empty: not measured."""
+    struck: tuple[bool, ...] = ()
+    """Which bars' last learning strike was heard on its bar at all (`sounded`): learned or not, the head
+    reached that bar; empty: as `learned`."""
 
     def split(self, sound: NewSound) -> np.ndarray:
         """Each bar's share of the new power (same units as the spectra's input)."""
@@ -167,15 +170,21 @@ def band_masks(instrument: Instrument, sample_rate: int, band: np.ndarray) -> tu
     return off <= FUNDAMENTAL_BAND, (off > FLANK[0]) & (off <= FLANK[1])
 
 
-def hit_its_bar(sound: NewSound, bar: int, fundamentals: np.ndarray) -> bool:
-    """Whether a learning strike of `bar` hit that bar alone: its fundamental band holds the most new energy
-    of all the bars' fundamentals (`fundamentals`: `band_masks`), no other holds nearly as much, and it
-    stands out of the room's noise."""
+def sounded(sound: NewSound, bar: int, fundamentals: np.ndarray) -> bool:
+    """Whether a learning strike of `bar` was heard on that bar: its fundamental band holds the most new
+    energy of all the bars' fundamentals (`fundamentals`: `band_masks`) and stands out of the room's noise."""
     energy = fundamentals @ sound.added
-    order = np.argsort(-energy)
     noise_in_band = float(np.median(sound.before)) * max(int(fundamentals[bar].sum()), 1)
-    return bool(order[0] == bar and energy[order[1]] < SECOND_FUNDAMENTAL * energy[bar]
-                and energy[bar] > 10.0 * noise_in_band)
+    return bool(int(np.argmax(energy)) == bar and energy[bar] > 10.0 * noise_in_band)
+
+
+def hit_its_bar(sound: NewSound, bar: int, fundamentals: np.ndarray) -> bool:
+    """Whether a learning strike of `bar` hit that bar alone: `sounded`, and no other bar's fundamental holds
+    nearly as much new energy (a second bar touched; or a voice in the room at that pitch: bench play trial
+    7, seed 0, had C5's band at 0.84 of F5's as F5 was struck, and no beater near C5)."""
+    energy = fundamentals @ sound.added
+    second = np.sort(energy)[-2] if len(energy) > 1 else 0.0
+    return sounded(sound, bar, fundamentals) and bool(second < SECOND_FUNDAMENTAL * energy[bar])
 
 
 def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrument, sample_rate: int,
@@ -187,6 +196,7 @@ def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrume
     fundamentals, flanks = band_masks(instrument, sample_rate, band)
     spectra: dict[int, np.ndarray] = {}
     power: dict[int, float] = {}
+    struck = dict(enumerate(known.struck or known.learned)) if known is not None else {}
     if known is not None:
         for i, ok in enumerate(known.learned):
             if ok:
@@ -194,6 +204,7 @@ def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrume
                 power[i] = known.loudness[i] if known.loudness else 1.0
     for samples, start, index in strikes:
         sound = new_sound_spectrum(samples, sample_rate, start, band)
+        struck[index] = sounded(sound, index, fundamentals)
         if hit_its_bar(sound, index, fundamentals) and sound.added.sum() > 0:
             spectra[index] = sound.added / sound.added.sum()
             power[index] = float(sound.added.sum())
@@ -211,8 +222,9 @@ def learn(strikes: Sequence[tuple[np.ndarray, float, int]], instrument: Instrume
         shifted = np.interp(freqs * ratio, freqs, spectra[near], left=0.0, right=0.0)
         rows.append(shifted / max(float(shifted.sum()), 1e-30))
     learned = tuple(b.index in spectra for b in instrument.bars)
-    return BarSounds(sample_rate, band, np.array(rows), learned, fundamentals, flanks, tuple(loudness))
+    return BarSounds(sample_rate, band, np.array(rows), learned, fundamentals, flanks, tuple(loudness),
+                     struck=tuple(struck.get(b.index, False) for b in instrument.bars))
 
 
 __all__ = ["SPAN", "BarSounds", "NewSound", "analysis_band", "band_masks", "hit_its_bar", "learn",
-           "new_sound_spectrum", "nonnegative_fit", "power_spectrum"]
+           "new_sound_spectrum", "nonnegative_fit", "power_spectrum", "sounded"]
