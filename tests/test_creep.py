@@ -39,7 +39,7 @@ def reads(count: int, step: float, side: Side = LEFT, start: float = 0.0, scatte
         def posture(at: float | None = None, stop: np.ndarray = stop) -> np.ndarray:
             return stop
         out.append(SimpleNamespace(start=start + k, end=start + k + 0.2, bar=bar, hover=hover, sign=sign,
-                                   stopped=lambda: 0.1, posture=posture, plan=0))
+                                   stopped=lambda: 0.1, posture=posture))
     return out
 
 
@@ -92,38 +92,3 @@ def test_blows_that_only_scatter_are_no_creep_and_a_creep_shows_through_the_scat
         assert still[LEFT] == 0.0, count
     creep = turns(Creep(), {LEFT: reads(40, STEP, scatter=scatter)}, {LEFT: estimate}, T, instrument, 100.0)
     assert creep[LEFT] == pytest.approx(40 * STEP, rel=0.35)
-
-
-def test_a_level_of_its_own_at_each_bar_is_no_creep_but_a_creep_across_them_is() -> None:
-    """The estimate off by a different amount at each bar, the bars struck in order (as the learning strikes
-    and the scale strike them): no creep, though one line through all the heights falls; a creep over the
-    same passages is found at its own rate (one line through all the heights made it 2.2 times as much)."""
-    estimate = ArmEstimate(LEFT)
-    T, instrument = ACCEPTED.nominal_pose(), load_instrument()
-    targets = bar_targets(T, instrument)
-    levels = np.radians([0.1, 0.3, 0.2, 1.4, 1.6, 0.5])  # the blows stop this far in at each bar
-    order = [*range(6), *range(5)]  # the learning strikes, then the scale up to the middle bar's
-
-    def passages(step: float, plans: tuple[int, ...] = (0,)) -> list[SimpleNamespace]:
-        out = []
-        for k, bar in enumerate(order):
-            plan = plans[min(k * len(plans) // len(order), len(plans) - 1)]
-            hover = targets[bar].q(LEFT)
-            stop = hover.copy()
-            stop[4] += 0.05 + levels[bar] + k * step
-
-            def posture(at: float | None = None, stop: np.ndarray = stop) -> np.ndarray:
-                return stop
-            out.append(SimpleNamespace(start=float(k), end=k + 0.2, bar=bar, hover=hover, sign=1.0,
-                                       stopped=lambda: 0.1, posture=posture, plan=plan))
-        return out
-
-    still = passages(0.0)
-    one_line = np.polyfit(np.arange(len(still)), [
-        float(T[:3, 2] @ (estimate.head(r.posture()) - apply(T, instrument.sweet_spot(r.bar)))) for r in still], 1)[0]
-    assert one_line < 0  # a fall, had every bar been the same
-    assert turns(Creep(), {LEFT: still}, {LEFT: estimate}, T, instrument, now=100.0)[LEFT] == 0.0
-    crept = turns(Creep(), {LEFT: passages(STEP)}, {LEFT: estimate}, T, instrument, now=100.0)[LEFT]
-    assert crept == pytest.approx(len(order) * STEP, rel=0.15)
-    # The strikes' plan learnt anew half-way (wrist.py): only the strikes since are fitted, too few here.
-    assert turns(Creep(), {LEFT: passages(STEP, (0, 1))}, {LEFT: estimate}, T, instrument, now=100.0)[LEFT] == 0.0

@@ -7,16 +7,9 @@ estimate holds at its looks; after them the head rises by a share of a degree a 
 through the wrist (wrist.py) says how far below the bar's top the estimate had the head when the bar
 stopped it; over the strikes since the arm's last servo that height sinks by the creep at each strike. A
 straight line through those heights (least squares, once there are `CreepConfig.min_blows`) gives the
-creep's rate. Two other things move where a blow stops, and the fit keeps them out: the estimate is off by a
-different millimetre or two at each bar, so each bar has a level of its own (a passage over the bars in
-order, as the learning strikes and the scale play them, made that pattern a slope); and a new plan (the
-strikes' timing and heights learnt anew, wrist.py) stops every blow elsewhere at once, so only the
-strikes of the latest plan are fitted. Measured: bench play trial 19 (worn, seed 0), between the learning
-strikes and the scale each bar's blows stopped 1.5 to 6 mm lower while the beater crept 1 degree (2.8 mm
-at the head); fitted as one line, that was the most creep taken (0.5 mm a strike), the wrist was turned 2
-degrees for it, and the head lay on A5 for six seconds. Every later command of that arm turns its WristYaw
-toward the bar by the creep expected by then (`Motion.wrist_turn`, at most `CreepConfig.max_turn`): the head
-waits, and meets the bar, where the estimate has it.
+creep's rate, and every later command of that arm turns its WristYaw toward the bar by the creep expected
+by then (`Motion.wrist_turn`, at most `CreepConfig.max_turn`): the head waits, and meets the bar, where the
+estimate has it.
 """
 
 from __future__ import annotations
@@ -62,10 +55,9 @@ class Creep:
         """The rate (m a strike) from the blows among `reads` (the arm's strikes since its last servo, in
         order) that ended before `now`: minus the slope of the heights the estimate had the head at when
         each was stopped, against its number."""
-        points: list[tuple[int, int, float]] = []
-        plan = max((read.plan for read in reads), default=0)
+        points = []
         for k, read in enumerate(reads):
-            if read.end >= now or read.plan != plan:
+            if read.end >= now:
                 continue
             key = (side, read.start)
             if key not in self._heights:
@@ -75,11 +67,12 @@ class Creep:
                                                                         read.bar)
             height = self._heights[key]
             if height is not None:
-                points.append((k, read.bar, height))
+                points.append((k, height))
         if len(points) >= max(self.config.min_blows, MIN_FIT):
-            fitted = _slope(points)
-            if fitted is not None:
-                slope, spread = fitted
+            k, h = np.array(points).T
+            if float(np.ptp(k)) > 0:
+                fit, cov = np.polyfit(k, h, 1, cov=True)
+                slope, spread = float(fit[0]), math.sqrt(max(float(cov[0, 0]), 0.0))
                 # A fall the blows' scatter could make is no creep (a beater that does not creep is left alone).
                 fall = -slope if -slope > self.config.significance * spread else 0.0
                 self.rate[side] = float(np.clip(fall, 0.0, self.config.max_rate))
@@ -96,23 +89,6 @@ class Creep:
         radius = float(np.linalg.norm(estimate.head(last.hover) - arm_model(side).pose(q).grip))
         angle = min(rate * strikes / max(radius, BEATER_HEAD_RADIUS), self.config.max_turn)
         return last.sign * angle
-
-
-def _slope(points: list[tuple[int, int, float]]) -> tuple[float, float] | None:
-    """The slope of height against strike number (and its standard error) over (strike, bar, height)
-    points, each bar with a level of its own; None where the bars struck once each leave it unknown, or
-    no scatter is left to judge it by."""
-    bars = sorted({bar for _, bar, _ in points})
-    k = np.array([p[0] for p in points], float)
-    h = np.array([p[2] for p in points])
-    A = np.column_stack([k] + [np.array([float(p[1] == bar) for p in points]) for bar in bars])
-    free = len(points) - A.shape[1]
-    if free < 1 or np.linalg.matrix_rank(A) < A.shape[1]:
-        return None
-    fit, *_ = np.linalg.lstsq(A, h, rcond=None)
-    residual = h - A @ fit
-    variance = float(residual @ residual) / free * float(np.linalg.inv(A.T @ A)[0, 0])
-    return float(fit[0]), math.sqrt(max(variance, 0.0))
 
 
 def turns(creep: Creep, history: Mapping[Side, list[StrikeRead]], estimates: Mapping[Side, ArmEstimate],

@@ -86,9 +86,6 @@ class StrikeRead:
     """The command latency it was sent early by (the robot's measure then)."""
     command_speed: float = math.inf
     """The command's fastest turn toward the bar (rad/s)."""
-    plan: int = 0
-    """How many times the strikes' timing and heights had been learnt (`WristWatch.lateness`) when it was
-    struck: strikes of another plan stop elsewhere for that alone (creep.py)."""
     reads: list[tuple[float, float]] = field(default_factory=list)
 
     def posture(self, at: float | None = None) -> np.ndarray | None:
@@ -181,8 +178,6 @@ class WristWatch:
         """What the last learning strike of each arm at each bar felt of its bar's height..."""
         self._blows_at: np.ndarray | None = None
         """... with the instrument standing here."""
-        self.learnt = 0
-        """Times the strikes' timing (and heights) have been learnt (`lateness`): the strikes' plan."""
         self.late: dict[Side, float] = {}
         """How much later (s) each arm's strikes meet the bar than the strike's servo model says, when sent
         `latency_at` early: the sum of what `lateness` found each time (the strikes predicted with the sum
@@ -220,7 +215,7 @@ class WristWatch:
             sign = 1.0 if deepest > wrist[-1] else -1.0
             command_speed = float(np.max(sign * np.diff(wrist) / np.diff(action.times))) if len(wrist) > 1 else math.inf
             read = StrikeRead(action.time, action.time + float(action.times[-1]), report.notes[i].onset, sign,
-                              report.notes[i].planned.bar, hover.copy(), latency, command_speed, self.learnt)
+                              report.notes[i].planned.bar, hover.copy(), latency, command_speed)
             self._strikes.setdefault(side, []).append(read)
             kept = self.history.setdefault(side, [])
             kept.append(read)
@@ -272,7 +267,6 @@ class WristWatch:
         """How much later (s) than predicted each arm's strikes met the bar: the median over its strikes
         whose blow was seen (arms with too few are left out), taken into `late`. The strikes are forgotten: the
         next ones are predicted with this taken in (call `learn` to take in their heights too)."""
-        self.learnt += 1
         out = {}
         for side, strikes in self._strikes.items():
             seen = [(t - s.contact, s.latency) for s in strikes if (t := s.stopped()) is not None]
