@@ -59,17 +59,25 @@ def performance(seed: int, count: int) -> tuple[list[tuple[float, int, Heard]], 
     return notes, events
 
 
-def learned(sound: LabSound, instrument: Instrument, rate: int) -> BarSounds:
+def learning_strikes(sound: LabSound, instrument: Instrument, silent: int | None = None
+                     ) -> list[tuple[np.ndarray, float, int]]:
+    """Every bar struck once, half a second apart (but `silent`), as the ear records each: (samples, onset
+    in seconds into them, bar)."""
     events: list[HitEvent] = []
     for bar in range(len(instrument.bars)):
-        _strike(events, 1.0 + 0.5 * bar, (bar,), 0.3)
+        if bar != silent:
+            _strike(events, 1.0 + 0.5 * bar, (bar,), 0.3)
     cfg = DEFAULT_LISTENING
     strikes = []
     for bar in range(len(instrument.bars)):
         t = 1.0 + 0.5 * bar
         start = t - cfg.listen_before - 0.01
         strikes.append((sound.record(events, start, t + cfg.listen_after).astype(float), t - start, bar))
-    return learn_bar_sounds(strikes, instrument, rate)
+    return strikes
+
+
+def learned(sound: LabSound, instrument: Instrument, rate: int) -> BarSounds:
+    return learn_bar_sounds(learning_strikes(sound, instrument), instrument, rate)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -101,24 +109,15 @@ def test_a_learning_strike_heard_with_a_voice_at_another_bar_s_pitch_was_struck_
     rate = scenario.sound.sample_rate_hz
     sound = LabSound(scenario.sound, instrument, scenario.seed, rate, scenario.sound.room_noise)
     voiced, silent = 3, 5
-    events: list[HitEvent] = []
-    for bar in range(len(instrument.bars)):
-        if bar != silent:
-            _strike(events, 1.0 + 0.5 * bar, (bar,), 0.3)
-    cfg = DEFAULT_LISTENING
-    strikes = []
-    for bar in range(len(instrument.bars)):
-        t = 1.0 + 0.5 * bar
-        start = t - cfg.listen_before - 0.01
-        samples = sound.record(events, start, t + cfg.listen_after).astype(float)
-        if bar == voiced:
-            after = np.arange(len(samples)) / rate - (t - start)
-            burst = (after >= -0.02) & (after < 0.12)
-            # (0.5 % of the window's power: what F5's strike adds in its band is a small part of the ringing
-            # bars before it; this puts the voice's at 0.45 of it)
-            level = float(np.sqrt(2 * 0.005 * np.mean(samples[(after >= 0) & (after < 0.16)] ** 2)))
-            samples = samples + burst * level * np.sin(2 * np.pi * instrument.bars[0].frequency * after)
-        strikes.append((samples, t - start, bar))
+    strikes = learning_strikes(sound, instrument, silent)
+    samples, onset, _ = strikes[voiced]
+    after = np.arange(len(samples)) / rate - onset
+    burst = (after >= -0.02) & (after < 0.12)
+    # (0.5 % of the window's power: what F5's strike adds in its band is a small part of the ringing bars
+    # before it; this puts the voice's at 0.45 of it)
+    level = float(np.sqrt(2 * 0.005 * np.mean(samples[(after >= 0) & (after < 0.16)] ** 2)))
+    voice = burst * level * np.sin(2 * np.pi * instrument.bars[0].frequency * after)
+    strikes[voiced] = (samples + voice, onset, voiced)
     sounds = learn_bar_sounds(strikes, instrument, rate)
     assert not sounds.learned[voiced] and sounds.struck[voiced]
     assert not sounds.learned[silent] and not sounds.struck[silent]
