@@ -157,6 +157,8 @@ _FIXED: dict[str, dict[str, str]] = {
         "calibrate": "Let me check my aim. Please don't touch the metallophone.",
         "moved_since": "The metallophone has moved. Let's put it right again.",
         "aim_ok": "My aim is good.",
+        "aim_rough": "I checked my aim as well as I could see. I will listen to every note, and check again if "
+                     "one goes wrong.",
         "learn_to_hear": "First I play every bar once, to learn how each of them sounds in this room.",
         "put_back": "Please put the metallophone back in front of me.",
         "cannot_play_here": "I cannot see the metallophone where I can play it, so I stop here.",
@@ -194,6 +196,8 @@ _FIXED: dict[str, dict[str, str]] = {
         "calibrate": "Ik controleer even waar ik sla. Raak de metallofoon niet aan.",
         "moved_since": "De metallofoon is verschoven. Laten we hem opnieuw goed zetten.",
         "aim_ok": "Ik sla goed.",
+        "aim_rough": "Ik heb mijn slag gecontroleerd, zo goed als ik kon zien. Ik luister naar elke noot, en "
+                     "controleer opnieuw als er een misgaat.",
         "learn_to_hear": "Eerst speel ik elke staaf één keer, om te leren hoe ze in deze ruimte klinken.",
         "put_back": "Zet de metallofoon alsjeblieft terug voor me.",
         "cannot_play_here": "Ik zie de metallofoon niet op een plek waar ik hem kan bespelen, dus ik stop "

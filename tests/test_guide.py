@@ -21,6 +21,7 @@ from nao_guide.core.frames import instrument_pose, planar_yaw
 from nao_guide.core.instrument import load_instrument
 from nao_guide.core.nao_model import Side
 from nao_guide.core.placement import ACCEPTED, AdviceKind
+from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.calibration import nominal_calibration
 from nao_guide.core.vision.detector import Detection
 from nao_guide.core.vision.pose import project_plane
@@ -373,3 +374,22 @@ def test_halt_is_public_for_a_caller_driving_the_stages_itself() -> None:
     assert guide.result.stopped and guide.result.reason == "stopped"
     assert robot.stopped_at and robot.safe_moves  # frozen, then lifted clear
     assert [s.key for s in _said(events)][-1] == "stopped"
+
+
+@pytest.mark.parametrize(("statuses", "words"), [((ArmStatus.OK, ArmStatus.OK), "aim_ok"),
+                                                 ((ArmStatus.OK, ArmStatus.NOT_CONVERGED), "aim_rough")])
+def test_the_aim_is_called_good_only_when_both_arms_were_servoed_to_the_end(statuses: tuple[ArmStatus, ...],
+                                                                           words: str) -> None:
+    """An arm the servo could not bring to its bar within its looks plays on what it learnt; the robot does
+    not call its aim good then, and says it will listen (a dark visit had said "My aim is good" and missed
+    every note)."""
+    from types import SimpleNamespace
+
+    from nao_guide.core.servo import ArmReport, ServoResult
+
+    guide, _robot, _sim, events = _world(1)
+    guide.performer.perceive = lambda: SimpleNamespace(found=True, in_region=True)  # type: ignore[method-assign]
+    result = ServoResult({}, {side: ArmReport(status, 4, 3.0) for side, status in zip(Side, statuses, strict=True)})
+    guide.performer.servo = lambda sides: result  # type: ignore[method-assign, assignment]
+    assert guide.calibrate() is True
+    assert [s.key for s in _said(events)][-1] == words

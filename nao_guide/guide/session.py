@@ -319,8 +319,9 @@ class Guide:
             for attempt in range(self.config.regrip_attempts + 1):
                 result = self.performer.servo(sides)
                 bad = [s for s, r in result.reports.items() if r.status in (ArmStatus.REGRIP, ArmStatus.NOT_SEEN)]
-                if not bad:
-                    self.say("aim_ok")
+                if not bad:  # (an arm not servoed to the end plays on what it learnt, and says so)
+                    converged = all(r.status is ArmStatus.OK for r in result.reports.values())
+                    self.say("aim_ok" if converged else "aim_rough")
                     return True
                 if attempt == self.config.regrip_attempts:
                     break

@@ -68,9 +68,9 @@ class GripScreen(CameraScreen):
             elif key == "beater_thanks" and self._asked:
                 self.beaters[self._asked] = self.w("in_hand")
                 self._asked = ""
-            elif key == "aim_ok":
+            elif key in ("aim_ok", "aim_rough"):
                 self.query_one(ProgressBar).update(progress=SERVO_STEPS)
-                self.query_one("#servo-status", Label).update(self.w("aim_ok"))
+                self.query_one("#servo-status", Label).update(self.w(key))
             self._show_beaters()
         elif isinstance(event, Preview):
             heads = tuple((*(m.centre_px or m.expected_px), max(m.radius_px, 4.0) if m.radius_px == m.radius_px

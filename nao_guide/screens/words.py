@@ -43,6 +43,7 @@ WORDS: dict[str, dict[str, str]] = {
         "held_wrong": "[b]held wrong: asked again[/b]",
         "in_hand": "in my hand ✔",
         "aim_ok": "My aim is right.",
+        "aim_rough": "Aim checked as well as I could see: I listen to every note.",
         "which_song": "Which song shall I play?",
         "not_for": "{n} more songs need bars the {instrument} does not have (`nao-guide songs list` says which).",
         "col_song": "Song",
@@ -95,6 +96,7 @@ WORDS: dict[str, dict[str, str]] = {
         "held_wrong": "[b]verkeerd vast: opnieuw gevraagd[/b]",
         "in_hand": "in mijn hand ✔",
         "aim_ok": "Ik mik goed.",
+        "aim_rough": "Zo goed als ik kon zien gemikt: ik luister naar elke noot.",
         "which_song": "Welk liedje zal ik spelen?",
         "not_for": "Nog {n} liedjes hebben staven nodig die de {instrument} niet heeft (`nao-guide songs list` "
                    "zegt welke).",
