@@ -119,12 +119,13 @@ class MoveWatch:
         if not far and len(self._seen) < c.reference_looks:  # the place: the median of the first looks
             self._seen.append(pose)
             self._place = np.median(np.array(self._seen), axis=0)
-        counts = self.doubt is None or det.mode == "detect" or self._doubted
-        self._beyond = (self._beyond + 1 if counts else self._beyond) if far else 0
-        doubt = self.doubt if far else None
-        self._doubted = doubt is not None
-        if doubt is not None:
-            doubt()  # the next look from the frame it was found on (and the one after, while it stays away)
+        if far:
+            self._beyond += int(self.doubt is None or det.mode == "detect" or self._doubted)
+            if self.doubt is not None:
+                self.doubt()  # the next look from the frame it was found on (and the one after, while it stays away)
+        else:
+            self._beyond = 0
+        self._doubted = far and self.doubt is not None
         glance = Glance(det.time, True, shift, turn, det.mode, moved=self._beyond >= c.looks)
         self.glances.append(glance)
         return glance.moved

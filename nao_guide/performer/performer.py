@@ -326,7 +326,7 @@ class Performer:
                 raise ValueError("the learning strikes were not played")
             self.bar_sounds = learn_bar_sounds([(x, onset, bar) for x, _, onset, bar in strikes], self.instrument,
                                                strikes[0][1], self.config.listening, self.bar_sounds)
-            heard = self.bar_sounds.struck
+            heard = self.bar_sounds.struck or self.bar_sounds.learned
         except ValueError as exc:
             self.ear_problem = str(exc)
             self._tell(Status(self.robot.time(), f"I cannot check my notes by ear: {exc}"))
