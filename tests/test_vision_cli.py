@@ -164,6 +164,9 @@ def test_bench_vision_prints_the_issue_keys(tmp_path):
     assert data["pipeline"] == "ours" and data["baseline"]["pipeline"] == "thesis"
     assert data["keyframe_count"] == 10 and data["single_keyframe"]["keyframe_count"] == 1
     assert data["detect_ms"]["median"] > 0 and data["tracking"]["frames"] >= 0
+    assert data["baseline_our_matcher"]["pipeline"] == "thesis"
+    speed = data["faster_than_thesis"]  # the thesis' own matcher is the slower: the same matches, more time
+    assert speed["baseline"] > speed["baseline_our_matcher"] > 1
     assert "drop_off" not in data
 
 

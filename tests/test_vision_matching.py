@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nao_guide.core.vision.features import FeatureConfig, match_descriptors, nearest_two
+from nao_guide.core.vision.pipelines import OURS, THESIS
 
 
 @settings(max_examples=30, deadline=None)
@@ -34,3 +35,14 @@ def test_the_ratio_test_keeps_what_opencv_would():
                 if p[0].distance < config.ratio * p[1].distance]
     assert list(zip(q.tolist(), t.tolist(), strict=True)) == expected
     assert 90 <= len(q) <= 110 and np.all(d >= 0)
+
+
+def test_the_thesis_matcher_is_opencvs_and_finds_the_same_matches():
+    rng = np.random.default_rng(11)
+    train = (rng.random((250, 128)) ** 3 * 200).astype(np.float32)
+    query = np.vstack([train[:80] + rng.normal(0, 3, (80, 128)), rng.random((80, 128)) * 60]).astype(np.float32)
+    ours = match_descriptors(query, train, FeatureConfig(ratio=0.6))
+    opencv = match_descriptors(query, train, FeatureConfig(ratio=0.6, matching="opencv_ratio"))
+    assert np.array_equal(ours[0], opencv[0]) and np.array_equal(ours[1], opencv[1])
+    assert np.allclose(ours[2], opencv[2], rtol=1e-4, atol=0.05) and 60 <= len(ours[0]) <= 85
+    assert THESIS.features.matching == "opencv_ratio" and OURS.features.matching == "ratio"

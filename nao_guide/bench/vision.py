@@ -5,8 +5,8 @@ out that it is partly out of view), lights the room with one of the thesis' pres
 rooms differ from the day the key-frames were taken (lamp direction, strength and colour, ambient and window
 light), and sets the camera's exposure, blur and noise and the clutter on the table at random. Each pipeline
 sees the very same frames: ours with the whole key-frame set, ours with one key-frame (overhead light, as
-the thesis' baseline), and the thesis' pipeline with the set and with one key-frame. Then the instrument is
-nudged for a few frames while ours tracks it.
+the thesis' baseline), and the thesis' pipeline with the set and with one key-frame (and with the set and our
+matcher, for its time). Then the instrument is nudged for a few frames while ours tracks it.
 """
 
 from __future__ import annotations
@@ -47,6 +47,10 @@ CLOSE_MM = 5.0
 """The issue's tighter bar, reported beside SUCCESS_MM in the torso and in the camera frame."""
 BENCH_PRESETS = tuple(p for p in LIGHT_PRESETS if p != "custom")
 SINGLE_KEYFRAME = "overhead"
+COMPARED = ("single_keyframe", "baseline", "baseline_single_keyframe", "baseline_our_matcher")
+"""The detectors run beside ours on every frame: ours with one key-frame; the thesis' pipeline as the thesis
+ran it (OpenCV's brute-force matcher) with the set and with one key-frame; and with the set given our exact
+matcher (the same matches, three to four times faster), so that the speed-up is shown both ways."""
 
 
 @dataclass(frozen=True)
@@ -236,6 +240,13 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
     return result
 
 
+def _times_faster(slow: object, fast: object) -> float | None:
+    """How many times the median detection of `fast` fits in `slow`'s (two summaries)."""
+    assert isinstance(slow, dict) and isinstance(fast, dict)
+    a, b = slow["detect_ms"]["median"], fast["detect_ms"]["median"]
+    return round(a / b, 2) if a is not None and b else None
+
+
 def _stats(xs: list[float]) -> dict[str, float | None]:
     v = np.array([x for x in xs if not math.isnan(x)], float)
     if not len(v):
@@ -267,6 +278,8 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
             "primary": _detector(kset, primary, instrument), "single_keyframe": _detector(one, primary, instrument),
             "baseline": _detector(kset, thesis, instrument),
             "baseline_single_keyframe": _detector(one, thesis, instrument),
+            "baseline_our_matcher": _detector(kset, replace(thesis, features=replace(thesis.features,
+                                                                                    matching="ratio")), instrument),
         }
         rec = _run(detectors, trials, seed, c, base, say, save_failures)
         drop = _drop_off(detectors["primary"], drop_off_trials, seed, c, base, say) if drop_off_trials else None
@@ -286,11 +299,13 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
         "camera_frame_position_error_mm": _stats([o.camera_error_mm for o in rec.track if o.found]),
         "camera_frame_yaw_error_deg": _stats([o.camera_yaw_deg for o in rec.track if o.found]),
     }
-    for key in ("baseline", "single_keyframe", "baseline_single_keyframe"):
+    for key in COMPARED:
         summary = _summary(rec.outcomes[key], rec.trials, None)
         summary["pipeline"] = "thesis" if key.startswith("baseline") else pipeline
         summary["keyframe_count"] = 1 if key.endswith("single_keyframe") else len(kset)
         result[key] = summary
+    result["faster_than_thesis"] = {key: _times_faster(result[key], result) for key in
+                                    ("baseline", "baseline_our_matcher")}
     if drop is not None:
         result["drop_off"] = drop
     result["conditions"] = {k: v for k, v in asdict(c).items()}
@@ -410,7 +425,7 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                     not (primary.found and primary.error_mm < SUCCESS_MM)
                 if save_failures is not None and wrong:
                     _save_failure(save_failures, trial, frame.bgr, primary)
-                for key in ("single_keyframe", "baseline", "baseline_single_keyframe"):
+                for key in COMPARED:
                     rec.outcomes[key].append(_timed(detectors[key], truth, detectors[key].detect, frame)[0])
                 if regions[i] != "out_of_view" and tracker.tracking:
                     for _k in range(c.track_frames):

@@ -12,7 +12,7 @@ Two pipelines, chosen by name (`PIPELINES`), measured side by side by `nao-guide
   tried. A frame is only "found" when the pose is plausible: enough inliers spread over the instrument, a
   small reprojection error, a level instrument at a believable distance, and most of it in view.
 - **thesis**: the thesis' section 3.1 as DESIGN.md section 5 sums it up: Gaussian blur, Canny with Otsu's
-  threshold and dilation on both images; SIFT; brute-force matching with ratio 0.6; the key-frame with the
+  threshold and dilation on both images; SIFT; OpenCV's brute-force matcher with ratio 0.6; the key-frame with the
   most good matches, at least 25; findHomography with RANSAC (5 px); the five key-points mapped through it;
   solvePnP ITERATIVE on those five.
 

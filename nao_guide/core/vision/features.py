@@ -11,7 +11,10 @@ import cv2
 import numpy as np
 
 Detector = Literal["sift", "orb"]
-Matching = Literal["ratio", "crosscheck"]
+Matching = Literal["ratio", "opencv_ratio", "crosscheck"]
+"""Lowe's ratio test (exact nearest neighbours through one matrix product), the same test through OpenCV's
+brute-force matcher (`knnMatch`, as the thesis matched: the same matches, three to four times slower), or
+OpenCV's cross-check."""
 DETECTORS: tuple[Detector, ...] = get_args(Detector)
 MATCHING: tuple[Matching, ...] = get_args(Matching)
 
@@ -132,7 +135,7 @@ def match_descriptors(query: np.ndarray, train: np.ndarray, config: FeatureConfi
             return empty
         return (np.array([m.queryIdx for m in pairs], np.intp), np.array([m.trainIdx for m in pairs], np.intp),
                 np.array([m.distance for m in pairs], np.float32))
-    if config.norm == cv2.NORM_L2:
+    if config.norm == cv2.NORM_L2 and config.matching == "ratio":
         nearest, first, second = nearest_two(query, train)
         ok = first < config.ratio * config.ratio * second  # squared distances
         return np.flatnonzero(ok), nearest[ok], np.sqrt(first[ok]).astype(np.float32)

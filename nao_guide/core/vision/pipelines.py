@@ -82,7 +82,8 @@ class PipelineConfig:
 
 OURS = PipelineConfig("ours")
 THESIS = PipelineConfig(
-    "thesis", preprocessing="thesis_edges", features=FeatureConfig("sift", sift_contrast=0.04, ratio=0.6),
+    "thesis", preprocessing="thesis_edges",
+    features=FeatureConfig("sift", sift_contrast=0.04, ratio=0.6, matching="opencv_ratio"),
     quick_scale=0.0, mask_keyframes=False, pose="keypoints", keyframe_search="most_matches", min_matches=25,
     ransac_px=5.0, min_inliers=4, checks=False,
 )
