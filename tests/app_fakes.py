@@ -115,7 +115,7 @@ class FakeGuide:
             if self._stop.is_set():
                 raise GuideStopped()
             self._emit(NoteStruck(self.t, e.bars[0], i, len(notes), e.names[0]))
-            time.sleep(self.note_delay)
+            self._stop.wait(self.note_delay)  # a stop ends the wait at once
         self.played.append(song.title)
         self._say("play_done", f"That was {song.title}.")
         return None

@@ -189,7 +189,7 @@ def test_stop_while_playing_and_start_again(tmp_path: Path) -> None:
         async with app.run_test(size=SIZE) as pilot:
             await to_play(pilot, connector)
             guide = connector.guides[0]
-            guide.note_delay = 0.2
+            guide.note_delay = 2.0  # a song long enough to be stopped in, however slow the machine
             await pilot.press("enter")
             await wait_for(pilot, lambda: "note 1 of" in screen_text(app))
             await pilot.press("escape")

@@ -1,6 +1,7 @@
 """Finding the instrument: pose against the simulation's truth, "not found" with its reason, tracking, learning."""
 
 import math
+import time
 
 import cv2
 import numpy as np
@@ -167,20 +168,29 @@ def test_the_instrument_half_out_of_view_is_not_found_but_roughly_placed(world, 
 def test_tracking_follows_a_moving_instrument_at_camera_rate(world, ours):
     tracker = InstrumentTracker(ours)
     T = instrument_pose(0.2, 0.0, Z, 0.0)
-    first = tracker.update(frame_at(world, T))
-    assert first.found and first.mode == "detect"
-    modes, errs, times = [], [], []
-    for k in range(6):  # a person sliding it 2 mm and turning it 0.4 degrees per frame
-        T = instrument_pose(0.2 + 0.002 * (k + 1), 0.001 * k, Z, math.radians(0.4 * (k + 1)))
-        det = tracker.update(frame_at(world, T))
-        modes.append(det.mode)
-        errs.append(errors(det, T)[0])
-        times.append(det.elapsed_s)
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)  # the cost on one core (CPU time), whatever else the machine runs
+    try:
+        c0 = time.thread_time()
+        first = tracker.update(frame_at(world, T))
+        finding = time.thread_time() - c0
+        assert first.found and first.mode == "detect"
+        modes, errs, times = [], [], []
+        for k in range(6):  # a person sliding it 2 mm and turning it 0.4 degrees per frame
+            T = instrument_pose(0.2 + 0.002 * (k + 1), 0.001 * k, Z, math.radians(0.4 * (k + 1)))
+            frame = frame_at(world, T)
+            c0 = time.thread_time()
+            det = tracker.update(frame)
+            times.append(time.thread_time() - c0)
+            modes.append(det.mode)
+            errs.append(errors(det, T)[0])
+    finally:
+        cv2.setNumThreads(threads)
     assert modes == ["track"] * 6
     assert max(errs) < 2.0
     # Camera rate (<= 33 ms) is measured by `nao-guide bench vision`; a test on a shared machine can only
     # check that following is far cheaper than finding.
-    assert float(np.median(times)) < 0.5 * first.elapsed_s
+    assert float(np.median(times)) < 0.5 * finding
 
 
 def test_a_rewound_tracker_follows_from_the_frame_it_found_the_instrument_on(world, ours):
