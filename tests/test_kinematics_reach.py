@@ -370,24 +370,3 @@ def test_merge_strikes_puts_each_arm_in_its_own_columns() -> None:
     assert np.allclose(angles[times < 0.03, 5:], b.hover)
     with pytest.raises(ValueError, match="one strike per arm"):
         merge_strikes([(a, 0.0), (targets[2].strike(), 0.2)])
-
-
-@pytest.mark.parametrize("cycle", [0.010, 0.012])
-def test_the_motors_are_sent_the_rebound_whatever_the_dcm_phase(cycle: float) -> None:
-    """The DCM sends the motors the command only every cycle (10 ms on a V5, 12 on a V6). Sampled so, at any
-    phase, a strike's rebound still turns past hover and comes back down onto it by more than a worn wrist's
-    play (1.2 degrees): the play sits where it sat before the strike, and so does the head. On a V5 the
-    motors get the whole turn."""
-    worn_play = math.radians(1.2)
-    for target in bar_targets(ACCEPTED.nominal_pose())[::4]:
-        strike = target.strike()
-        hover = strike.hover[WRIST_YAW]
-        deepest = int(np.argmax(np.abs(strike.angles[:, WRIST_YAW] - hover)))
-        down = np.sign(strike.angles[deepest, WRIST_YAW] - hover)
-        for phase in np.linspace(0.0, cycle, 12, endpoint=False):
-            sent = strike.at(np.arange(phase, strike.duration + cycle, cycle))[:, WRIST_YAW] - hover
-            top = float(np.max(sent[int(np.argmax(sent * down)):] * -down))  # from the deepest command sent on
-            assert top > worn_play, (target.bar, phase)
-            if cycle <= 0.010:
-                assert top == pytest.approx(DEFAULT_STRIKE.approach, abs=1e-6)
-            assert sent[-1] == pytest.approx(0.0, abs=1e-12)

@@ -69,14 +69,3 @@ def test_averaged_frames_keep_the_first_frames_time_and_pose() -> None:
     mean = averaged([a, b])
     assert mean.bgr.dtype == np.uint8 and np.all(mean.bgr == 12) and mean.time == 1.0
     assert np.array_equal(mean.T_torso_camera, np.eye(4))
-
-
-def test_an_average_must_show_more_of_the_heads_outline_than_one_frame() -> None:
-    camera = GrainyCamera(grain=14.0)
-    eyes = _eyes(camera)
-    config = PlayConfig()
-    assert config.still_min_coverage > config.beater.min_coverage
-    picture = averaged([camera.camera_image() for _ in range(config.still_frames)])
-    looser = eyes._detect_heads(picture, {Side.LEFT: HEAD}, {}, 0.03)[Side.LEFT]
-    stricter = eyes._detect_heads(picture, {Side.LEFT: HEAD}, {}, 0.03, min_coverage=0.999)[Side.LEFT]
-    assert looser.found and not stricter.found and "edge is clear" in stricter.message

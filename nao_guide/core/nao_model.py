@@ -160,10 +160,6 @@ CAMERA_HFOV = math.radians(60.9)
 CAMERA_VFOV = math.radians(47.6)
 CAMERA_FPS = 30.0
 
-DCM_CYCLE_LONGEST = 0.012
-"""The DCM sends the motor boards a new command every 10 ms on a V5 and every 12 ms on a V6 (NAOqi 2.8's DCM
-runs at 83 Hz): a command held shorter than this may never reach the motors."""
-
 
 def nominal_intrinsics(width: int = IMAGE_WIDTH, height: int = IMAGE_HEIGHT) -> np.ndarray:
     """Pinhole camera matrix of an ideal V5 bottom camera (field of view from the datasheet)."""

@@ -113,10 +113,6 @@ class PlayConfig:
     """Frames averaged for a look at the heads when one frame did not show a head (the arm and the camera are
     still then, so only the sensor's grain differs between them): the dark demo visit 45's heads, at full
     gain, were seen in no single frame and in every average of two or more."""
-    still_min_coverage: float = 0.5
-    """The share of its outline a head must show in such an average (one frame: the detector's 0.35). With a
-    fraction of the grain a head shows most of it (visit 45's: 0.68 to 0.96), while a fit to a dark blob, a
-    head merged with its shadow on the bar, shows a third (bench play's worn dark trial 3: 0.35, 11 mm off)."""
     listening: ListeningConfig = DEFAULT_LISTENING
 
     def __post_init__(self) -> None:

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
 
 import numpy as np
 
@@ -39,27 +38,23 @@ class Eyes:
                     search_radius: float, on_heads: HeadsSeen | None = None, method: BeaterMethod | None = None
                     ) -> tuple[CameraImage, dict[Side, HeadSighting]]:
         """The heads of `expected` seen with the arms and the head still: a frame, and when it did not show a
-        head that should be in view, the average of `still_frames` of them, where a head must show more of its
-        outline (`still_min_coverage`; ours only: the thesis looked at one frame). The frame looked at and the
-        sightings; `on_heads` hears the last look."""
+        head that should be in view, the average of `still_frames` of them (ours only: the thesis looked at
+        one). The frame looked at and the sightings; `on_heads` hears the last look."""
         image = self.look()
         sightings = self._detect_heads(image, expected, others, search_radius, method)
         missing = [s for s, h in sightings.items() if not h.found and h.reason is not NotSeen.OUT_OF_VIEW]
         if missing and (method or self.config.beater.method) == "ours" and self.config.still_frames > 1:
             image = averaged([image] + [self.look() for _ in range(self.config.still_frames - 1)])
-            sightings = self._detect_heads(image, expected, others, search_radius, method,
-                                           self.config.still_min_coverage)
+            sightings = self._detect_heads(image, expected, others, search_radius, method)
         if on_heads is not None:
             on_heads(image, sightings)
         return image, sightings
 
     def _detect_heads(self, image: CameraImage, expected: Mapping[Side, np.ndarray],
-                      others: Mapping[Side, np.ndarray], search_radius: float, method: BeaterMethod | None = None,
-                      min_coverage: float | None = None) -> dict[Side, HeadSighting]:
+                      others: Mapping[Side, np.ndarray], search_radius: float, method: BeaterMethod | None = None
+                      ) -> dict[Side, HeadSighting]:
         config = BeaterDetectorConfig(**{**self.config.beater.__dict__, "search_radius": search_radius,
                                          "method": method or self.config.beater.method})
-        if min_coverage is not None:
-            config = replace(config, min_coverage=max(config.min_coverage, min_coverage))
         everything = {**others, **expected}
         out = {}
         for side, point in expected.items():

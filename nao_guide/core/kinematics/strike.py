@@ -76,17 +76,9 @@ class StrikeConfig:
     """Longest wait for the head to reach the bar before the strike is called impossible."""
     approach: float = APPROACH
     """The rebound turns WristYaw this far (rad) past hover before coming back down onto it (approach.py) ..."""
-    apex_hold: float = 0.010
-    """... holds that turn this long (s) ... The DCM sends the motors the command only every cycle (10 ms on a
-    V5, 12 on a V6). A rebound that only passed its top (11 ms up, 10 down at the wrist's speed) could be sent
-    half of its 1.5 degrees, less than a worn wrist's play (1.2), which then stayed on the far side: the
-    wrist rested up to 0.5 degrees lower after its strike than before it on a V5, 0.7 on a V6 (2 mm at the
-    head, which waits 4.5 mm above the bar; tests/test_kinematics_reach.py). Held a V5's cycle and come down
-    fast, the motors are sent all of it on a V5 and at least 1.27 degrees on a V6 ..."""
-    settle_back: float = 0.003
-    """... and comes back down in at least this long (s; as fast as the joint's top speed allows: each
-    millisecond here is one a song's next note waits for; with the hold, a strike takes 3 ms longer than
-    before it, and every shipped song still plays at 1.1 times its tempo)."""
+    settle_back: float = 0.01
+    """... in at least this long (s; as fast as the joint's top speed allows: each millisecond here is one a
+    song's next note waits for)."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.follow_through <= MAX_FOLLOW_THROUGH:
@@ -275,8 +267,6 @@ def plan_strike(
     # gears' play as after every move (approach.py), and the next downstroke has none to cross.
     over = max(lo, min(hi, -down * config.approach))
     phases.append((_segment_time(phi_bottom - over, top_speed, config), phi_bottom, over, _cosine))
-    if config.apex_hold > 0.0:
-        phases.append((config.apex_hold, over, over, _cosine))
     phases.append((max(config.settle_back, 0.5 * math.pi * abs(over) / top_speed), over, 0.0, _cosine))
     times, phis = _sample(phases, config.key_interval)
 
