@@ -109,10 +109,6 @@ class PlayConfig:
     thesis_servo: ThesisServoConfig = DEFAULT_THESIS_SERVO
     """The thesis' servo, when `servo_method` is "thesis"."""
     beater: BeaterDetectorConfig = BEATER_OURS
-    still_frames: int = 4
-    """Frames averaged for a look at the heads when one frame did not show a head (the arm and the camera are
-    still then, so only the sensor's grain differs between them): the dark demo visit 45's heads, at full
-    gain, were seen in no single frame and in every average of two or more."""
     listening: ListeningConfig = DEFAULT_LISTENING
 
     def __post_init__(self) -> None:

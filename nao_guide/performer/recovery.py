@@ -67,8 +67,9 @@ class Recovery:
         goals = {s: c.q for s, c in step.commands.items()}
         self.motion.settle(self.motion.travel(goals, heads, self.config.servo_move_speed, SLIP_CHECK_MINIMUM,
                                               bars, normal))
+        image = self.eyes.look()
         expected = {s: c.expected_head for s, c in step.commands.items()}
-        _, sightings = self.eyes.still_heads(expected, expected, self.config.servo.search_radius, on_heads)
+        sightings = self.eyes.heads(image, expected, expected, self.config.servo.search_radius, on_heads)
         out = [s for s in SIDES if s not in step.commands]
         for side, command in step.commands.items():
             estimate = estimates.get(side)

@@ -34,10 +34,11 @@ def drive(servo: VisualServo | ThesisServo, motion: Motion, eyes: Eyes, travel: 
         heads = {s: servo.estimates[s].head for s in step.commands}
         goals = {s: c.q for s, c in step.commands.items()}
         motion.settle(travel(goals, heads, speed, minimum, step.head_yaw))
-        expected = {s: c.expected_head for s, c in step.commands.items()}
-        image, sightings = eyes.still_heads(expected, expected, step.search_radius, on_heads, method)
+        image = eyes.look()
         looks += 1
+        expected = {s: c.expected_head for s, c in step.commands.items()}
         joints = {s: motion.robot.joint_positions(arm_joint_names(s)) for s in step.commands}
+        sightings = eyes.heads(image, expected, expected, step.search_radius, on_heads, method)
         step = servo.update(step, image.T_torso_camera, sightings, joints)
     return step, looks
 
