@@ -4,6 +4,7 @@ frames (accuracy against the truth, lighting, the other beater, the red bar, a m
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -183,3 +184,25 @@ def test_a_circle_whose_rays_all_leave_the_image_has_no_edges() -> None:
     assert win is not None
     points, angles, in_image, _ = edges(win, (-50.0, -50.0), 10.0, (640, 480), OURS)
     assert points.shape == (0, 2) and len(angles) == 0 and len(in_image) == 0
+
+
+def test_a_darker_shadow_beside_the_head_does_not_hide_it() -> None:
+    """The dark demo visit 45: the head's own shadow on a lit bar below it stood out more than the head against
+    dim wood, and took every candidate circle; the head is a candidate of its own."""
+    cal = nominal_calibration()
+    f = 0.5 * (cal.fx + cal.fy)
+    head = np.array([0.0, 0.0, 0.25])  # camera frame = torso frame here
+    r = f * math.tan(math.asin(BEATER_HEAD_RADIUS / float(np.linalg.norm(head))))
+    cx, cy = cal.cx, cal.cy
+    img = np.zeros((cal.height, cal.width, 3), np.float32)
+    img[:] = (20, 28, 35)  # dim wood
+    yy, xx = np.mgrid[0:cal.height, 0:cal.width]
+    img[yy > cy + 1.5 * r] = (200, 70, 40)  # a lit bar below the head
+    shadow = ((xx - cx - 0.3 * r) / (1.3 * r)) ** 2 + ((yy - cy - 2.2 * r) / (0.5 * r)) ** 2 <= 1.0
+    img[shadow] = (12, 8, 6)  # the head's shadow on it: flattened, and darker against the bar than the head is
+    img[np.hypot(xx - cx, yy - cy) <= r] = (10, 10, 10)
+    img += np.random.default_rng(3).normal(0.0, 2.0, img.shape)
+    bgr = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+    seen = detect_head(bgr, np.eye(4), cal, Side.LEFT, head, config=replace(OURS, search_radius=0.03))
+    assert seen.found, seen.message
+    assert seen.position_camera is not None and np.linalg.norm(seen.position_camera - head) < 0.004

@@ -27,6 +27,8 @@ DISC_INSIDE = 0.75
 RING_INSIDE = 1.12
 RING_OUTSIDE = 1.45
 """... and its outside the ring between these multiples of it (clear of the blurred edge between)."""
+NO_CONTRAST = -1e9
+"""The contrast given to places a circle's centre cannot be (finite, so that a dilation can compare it)."""
 MIN_LEVEL_SAMPLES = 2
 LEVEL_SHARE = 5
 """The levels inside and outside an edge are medians over a fifth of the ray's samples (at least two)."""
@@ -83,11 +85,13 @@ def disc_kernel(r_in: float, r_out: float) -> np.ndarray:
 def coarse_circles(win: Window, expected: np.ndarray, bounds: tuple[float, float], reach_px: float,
                     others: Sequence[np.ndarray], config: BeaterDetectorConfig
                     ) -> list[tuple[float, float, float, float]]:
-    """Candidate circles (u, v, r, contrast) in image pixels, best first: ring-outside minus disc-inside."""
+    """Candidate circles (u, v, r, contrast) in image pixels, best first: ring-outside minus disc-inside, each
+    at its best radius, and no two closer than the smallest radius. Distinct places, not one: a darker blob
+    near the head (its own shadow on the lit bars, in the dark demo visit 45) must not take every candidate
+    from the head beside it, which stands against dim wood."""
     s = config.coarse_step
     small = cv2.resize(win.score, None, fx=1.0 / s, fy=1.0 / s, interpolation=cv2.INTER_AREA)
     lo, hi = bounds
-    out: list[tuple[float, float, float, float]] = []
     hh, ww = small.shape
     yy, xx = np.mgrid[0:hh, 0:ww]
     u = win.x0 + (xx + 0.5) * s - 0.5
@@ -95,16 +99,21 @@ def coarse_circles(win: Window, expected: np.ndarray, bounds: tuple[float, float
     near = np.hypot(u - expected[0], v - expected[1]) <= reach_px
     for other in others:  # the other beater's head may be in the window: leave its side to it
         near &= np.hypot(u - expected[0], v - expected[1]) <= np.hypot(u - other[0], v - other[1])
+    best = np.full(small.shape, NO_CONTRAST, np.float32)
+    best_r = np.zeros(small.shape, np.float32)
     for r in np.geomspace(lo, hi, config.radius_steps):
         rs = r / s
         inside = cv2.filter2D(small, -1, disc_kernel(0.0, DISC_INSIDE * rs), borderType=cv2.BORDER_REPLICATE)
         ring = cv2.filter2D(small, -1, disc_kernel(RING_INSIDE * rs, RING_OUTSIDE * rs),
                             borderType=cv2.BORDER_REPLICATE)
-        contrast = np.where(near, ring - inside, -np.inf)
-        k = int(np.argmax(contrast))
-        j, i = divmod(k, ww)
-        if contrast[j, i] >= win.min_step:
-            out.append((float(u[j, i]), float(v[j, i]), float(r), float(contrast[j, i])))
+        contrast = np.where(near, ring - inside, NO_CONTRAST)
+        better = contrast > best
+        best[better] = contrast[better]
+        best_r[better] = r
+    apart = 2 * max(1, math.floor(lo / s)) + 1  # local maxima at least the smallest radius apart
+    peaks = (best >= win.min_step) & (best >= cv2.dilate(best, np.ones((apart, apart), np.uint8)))
+    j, i = np.nonzero(peaks)
+    out = [(float(u[a, b]), float(v[a, b]), float(best_r[a, b]), float(best[a, b])) for a, b in zip(j, i, strict=True)]
     out.sort(key=lambda c: -c[3])
     return out
 
