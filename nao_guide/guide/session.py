@@ -10,9 +10,10 @@ from typing import Literal
 
 import numpy as np
 
+from nao_guide.core.gaze import DEFAULT_GAZE, HOME, GazeConfig, HeadPosture, clamp_posture, next_search, posture_for
 from nao_guide.core.kinematics import ReachTable
 from nao_guide.core.music.song import Song
-from nao_guide.core.nao_model import SIDES, Side
+from nao_guide.core.nao_model import HEAD_JOINTS, SIDES, Side
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion, Advice, AdviceKind, Advisor
 from nao_guide.core.player import Unplayable
 from nao_guide.core.servo import ArmStatus
@@ -54,7 +55,8 @@ class Guide:
     def __init__(self, robot: Robot, detector: InstrumentDetector, *, listener: Listener | None = None,
                  speaker: Speaker | None = None, lang: str = "en", table: ReachTable | None = None,
                  ear: Ear | None = None, sim_hooks: SimHooks | None = None, config: GuideConfig = DEFAULT_GUIDE,
-                 region: AcceptedRegion = ACCEPTED, servo_enabled: bool = True) -> None:
+                 region: AcceptedRegion = ACCEPTED, servo_enabled: bool = True,
+                 gaze: GazeConfig = DEFAULT_GAZE) -> None:
         self.robot = robot
         self.detector = detector
         self.listener = listener
@@ -67,6 +69,9 @@ class Guide:
         self.performer = Performer(robot, detector, table=table, progress=self._emit, ear=ear,
                                    servo_enabled=servo_enabled, region=region, on_heads=self._on_heads,
                                    speak=self._performer_said, lang=lang)
+        self.gaze = gaze
+        self._head: HeadPosture | None = None
+        """Where the guide last pointed the head (None: not yet, wherever it is)."""
         self.stage = Stage.CONNECT
         self.result = GuideResult()
         self._continue = threading.Event()
@@ -222,6 +227,7 @@ class Guide:
         restarts = 0
         good_looks = 0
         table_looks = 0
+        self._look_toward(HOME)
         next_look = self._now()
         while True:
             self._wait_until(next_look)
@@ -233,6 +239,8 @@ class Guide:
             det = self.detector.detect(frame)
             pose = det.T_torso_instrument if det.found else det.estimate
             rough = not det.found and pose is not None
+            self._look_toward(next_search(self._head) if pose is None
+                              else posture_for(pose, self.detector.instrument.corners, self.gaze))
             advice = self.advisor.advise(pose, rough)
             self._emit(self._preview(frame, det, pose, advice))
             if advice.kind in (AdviceKind.TABLE_HIGH, AdviceKind.TABLE_LOW):
@@ -251,6 +259,7 @@ class Guide:
                 if good_looks >= cfg.good_looks:
                     self.result.placed = True
                     self.result.placement_seconds = good_at - start
+                    self._look_toward(HOME)
                     self._emit(Placed(now, good_at - start))
                     if not self._ask_and_wait("press_head", "press_head_again"):
                         return self._give_up_placement("no touch on my head", "give_up_touch")
@@ -273,10 +282,21 @@ class Guide:
             self.result.advice_given += 1
             pacing.said(advice, pose, now, self.advisor, self._speech_seconds(words))
 
+    def _look_toward(self, posture: HeadPosture) -> None:
+        """Turn the head to `posture` (searching, or keeping the instrument in view); only the head moves, and
+        a stop request is answered while it does."""
+        if posture != self._head:
+            self._check_stop()
+            self._head = posture
+            end = self.robot.start_trajectory(HEAD_JOINTS, np.array([self.gaze.move_seconds]),
+                                              np.array([clamp_posture(posture)]))
+            self._wait_until(end)
+
     def _speech_seconds(self, text: str) -> float:
         return len(text.split()) / self.config.words_per_second
 
     def _give_up_placement(self, why: str, words: str = "give_up") -> bool:
+        self._look_toward(HOME)
         self.say(words)
         self.result.reason = why
         self._problem(why)

@@ -40,6 +40,9 @@ class Reason(StrEnum):
     TOO_FEW_MATCHES = "too_few_matches"
     OUT_OF_VIEW = "out_of_view"
     IMPLAUSIBLE = "implausible"
+    ROUGH = "rough"
+    """Seen by its bars' colours only (too far, turned or to a side for the key-frames): an estimate to
+    guide by, not a pose to play from."""
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ import numpy as np
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.vision import plane
 from nao_guide.core.vision.calibration import Calibration
+from nao_guide.core.vision.coarse import BarColour, find_bars, learn_bar_colours
 from nao_guide.core.vision.detection import (
     CameraFrame,
     Detection,
@@ -80,6 +81,8 @@ class InstrumentDetector:
         """The same in CPU time of the calling thread."""
         self._bar_polys = plane.bar_polygons(self.instrument)
         self._bars_area = plane.bars_area(self.instrument)
+        self._colours: list[BarColour] | None = None
+        """The bars' colours as the key-frames show them, learnt on the first coarse look."""
 
     @classmethod
     def from_set(cls, kset: KeyFrameSet, calibration: Calibration | None = None, config: PipelineConfig = OURS,
@@ -92,9 +95,11 @@ class InstrumentDetector:
 
     def add_reference(self, ref: Reference) -> None:
         self.references = [r for r in self.references if r.image != ref.image] + [ref]
+        self._colours = None
 
     def remove_reference(self, image: str) -> None:
         self.references = [r for r in self.references if r.image != image]
+        self._colours = None
 
     # --- one frame ---------------------------------------------------------------------------------------
     def prepared(self, frame: CameraFrame) -> tuple[np.ndarray | None, Detection | None]:
@@ -142,11 +147,29 @@ class InstrumentDetector:
                              "is the lens covered or the instrument missing?", t0)
         det = self._conclude(frame, feats, self._search(frame, feats), t0)
         if det.found or not (cfg.wide_search and cfg.pose == "inliers"):
-            return det
+            return self._rough(frame, det, t0)
         wide = self._conclude(frame, feats, self._wide_search(frame, feats), t0, cfg.wide_min_inliers)
         if wide.found or (wide.reason is Reason.OUT_OF_VIEW and det.reason is not Reason.OUT_OF_VIEW):
-            return wide
-        return replace(det, elapsed_s=wide.elapsed_s)
+            return self._rough(frame, wide, t0)
+        return self._rough(frame, replace(det, elapsed_s=wide.elapsed_s), t0)
+
+    def _rough(self, frame: CameraFrame, det: Detection, t0: float) -> Detection:
+        """`det`, or where it found nothing to guide by, the bars found by their colours (coarse.py)."""
+        if det.found or det.estimate is not None or not self.config.coarse:
+            return det
+        if self._colours is None:
+            self._colours = learn_bar_colours([(r.bgr, r.corners, r.calibration) for r in self.references
+                                               if r.bgr is not None and r.corners is not None], self.instrument)
+        sighting = find_bars(frame.bgr, self.calibration, self.instrument, self._colours)
+        if sighting is None:
+            return replace(det, elapsed_s=time.perf_counter() - t0)
+        T_torso = frame.T_torso_camera @ sighting.pose.T_camera_instrument
+        distance = float(np.linalg.norm(sighting.pose.T_camera_instrument[:3, 3]))
+        lo, hi = self.config.distance_range
+        if tilt_deg(T_torso) > self.config.max_tilt_deg or not lo <= distance <= hi:
+            return replace(det, elapsed_s=time.perf_counter() - t0)
+        return not_found(frame, Reason.ROUGH, f"seen by the colours of {len(sighting.bars)} bars only: bring it "
+                         "nearer, in front of the robot", t0, det.quality, estimate=T_torso)
 
     def _conclude(self, frame: CameraFrame, feats: Features, best: Candidate | None, t0: float,
                   min_inliers: int | None = None) -> Detection:

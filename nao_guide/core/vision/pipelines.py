@@ -78,6 +78,9 @@ class PipelineConfig:
     """Camera-to-instrument distances that are believed, metres."""
     checks: bool = True
     """Apply the plausibility checks above (the thesis had none)."""
+    coarse: bool = True
+    """When the key-frames find nothing, look for the bars by their colours (coarse.py): a rough estimate
+    (`Reason.ROUGH`) to guide a visitor by, wherever on the table they put it."""
 
 
 OURS = PipelineConfig("ours")
@@ -85,7 +88,7 @@ THESIS = PipelineConfig(
     "thesis", preprocessing="thesis_edges",
     features=FeatureConfig("sift", sift_contrast=0.04, ratio=0.6, matching="opencv_ratio"),
     quick_scale=0.0, mask_keyframes=False, pose="keypoints", keyframe_search="most_matches", min_matches=25,
-    ransac_px=5.0, min_inliers=4, checks=False,
+    ransac_px=5.0, min_inliers=4, checks=False, coarse=False,
 )
 ORB = replace(OURS, name="orb", features=FeatureConfig("orb", max_features=ORB_FEATURES, ratio=0.8))
 FULL_SIZE = replace(OURS, name="ours_full_size", features=FeatureConfig(scale=1.0))
