@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -24,6 +24,7 @@ import numpy as np
 from nao_guide.core.frames import instrument_pose, planar_yaw, rot_z
 from nao_guide.core.instrument import Instrument
 from nao_guide.core.placement import ACCEPTED
+from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.detector import PIPELINES, Detection, InstrumentDetector, PipelineConfig
 from nao_guide.core.vision.keyframes import KeyFrameSet, instrument_problem
 from nao_guide.core.vision.tracking import InstrumentTracker
@@ -318,11 +319,12 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
     return result
 
 
-def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Conditions, base: Scenario,
-              say: Callable[[str], None]) -> dict[str, object]:
-    """Placements where a visitor drops the instrument off: farther, turned, to a side."""
+def drop_offs(trials: int, seed: int, c: Conditions, base: Scenario
+              ) -> Iterator[tuple[int, Simulation, SimRobot, Calibration, str]]:
+    """Placements where a visitor drops the instrument off (world.VISITOR_DROP_*: farther, turned, to a
+    side), each lit with a bench preset perturbed: (index, the world, its robot, the robot's calibration as
+    `nao-guide calibrate` made it, the preset). Worlds (clutter, camera) are shared by a few placements."""
     rng = np.random.default_rng([seed, 0xD20F])
-    outcomes: list[Outcome] = []
     i = 0
     while i < trials:
         world_seed = int(rng.integers(0, 2**31))
@@ -330,7 +332,7 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
                                   scene__count=int(rng.integers(c.clutter[0], c.clutter[1] + 1)),
                                   camera__noise=float(rng.uniform(*c.noise)), camera__blur=float(rng.uniform(*c.blur)),
                                   camera__exposure=float(rng.uniform(*c.exposure)))
-        detector.calibration = robot_calibration(scenario)  # this world's robot, as `nao-guide calibrate` made it
+        calibration = robot_calibration(scenario)
         sim = Simulation(scenario)
         robot = SimRobot(sim)
         try:
@@ -341,11 +343,19 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
                 preset = BENCH_PRESETS[i % len(BENCH_PRESETS)]
                 sim.apply_lighting(resolve_lighting(_jittered_lighting(rng, preset, c, base.lighting)))
                 sim.settle_camera()
-                frame = robot.camera_image()
-                outcomes.append(_timed(detector, _truth(sim), detector.detect, frame)[0])
+                yield i, sim, robot, calibration, preset
                 i += 1
         finally:
             robot.close()
+
+
+def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Conditions, base: Scenario,
+              say: Callable[[str], None]) -> dict[str, object]:
+    """What the fine detector sees at the first put-down, the head at home (bench search: the whole search)."""
+    outcomes: list[Outcome] = []
+    for _, sim, robot, calibration, _ in drop_offs(trials, seed, c, base):
+        detector.calibration = calibration
+        outcomes.append(_timed(detector, true_poses(sim), detector.detect, robot.camera_image())[0])
     say(f"drop-off placements: {sum(o.found for o in outcomes)}/{trials} found")
     found = [o for o in outcomes if o.found]
     reasons: dict[str, int] = {}
@@ -375,7 +385,7 @@ def _save_failure(folder: Path, trial: Trial, bgr: np.ndarray, outcome: Outcome)
     (folder / f"{stem}.json").write_text(json.dumps(info, indent=1, default=str) + "\n")
 
 
-def _truth(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
+def true_poses(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
     """The instrument and the camera, where they are from the robot's (leaning) torso."""
     return sim.true_instrument_pose(), sim.true_camera_pose()
 
@@ -418,7 +428,7 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                 sim.settle_camera()
                 frame = robot.camera_image()
                 tracker = InstrumentTracker(detectors["primary"])
-                truth = _truth(sim)
+                truth = true_poses(sim)
                 primary, _ = _timed(detectors["primary"], truth, tracker.update, frame)
                 rec.outcomes["primary"].append(primary)
                 wrong = (primary.found and primary.error_mm >= SUCCESS_MM) if regions[i] == "out_of_view" else \
@@ -434,7 +444,7 @@ def _run(detectors: dict[str, InstrumentDetector], trials: int, seed: int, c: Co
                         T[:3, :3] = rot_z(rng.uniform(-turn, turn)) @ T[:3, :3]
                         T[:2, 3] += rng.uniform(-step, step, 2)
                         sim.place_instrument(T)
-                        outcome, det = _timed(detectors["primary"], _truth(sim), tracker.update,
+                        outcome, det = _timed(detectors["primary"], true_poses(sim), tracker.update,
                                               robot.camera_image())
                         rec.track.append(outcome)
                         rec.track_modes.append(det.mode)
