@@ -291,7 +291,7 @@ def _advice_text(lang: str, kind: str, variant: str, advice: Advice) -> str:
     words = _SIDE_WORDS[lang][Side(kind)] if side else {}
     body = table[lang]["side" if side else kind].format(amount=amount_words(lang, advice), **words)
     prefix = _PREFIX[lang][variant]
-    if advice.rough and variant in ("", "again"):
+    if advice.rough and not advice.by_colours and variant in ("", "again"):
         prefix = _FIXED[lang]["partly_seen"] + prefix
     return prefix + body
 

@@ -95,6 +95,10 @@ def test_good_is_said_only_inside_the_region_and_amounts_are_what_people_can_do(
 def test_no_estimate_is_not_seen_and_a_rough_one_never_good() -> None:
     assert advise(None).kind is AdviceKind.NOT_SEEN
     assert Advisor().advise(ACCEPTED.nominal_pose(), rough=True).kind is not AdviceKind.GOOD
+    far = instrument_pose(0.32, 0.05, ACCEPTED.nominal_height, 0.3)  # seen by its colours: advice, never good
+    advice = Advisor().advise(far, rough=True, by_colours=True)
+    assert advice.rough and advice.by_colours and advice.kind is not AdviceKind.GOOD
+    assert not Advisor().advise(far, by_colours=True).by_colours  # only a rough estimate is one by colours
 
 
 def test_sides_are_the_robots_own() -> None:

@@ -193,6 +193,8 @@ def test_advice_is_spoken_with_its_amount_in_words_and_the_robots_own_sides(lang
         assert ("fifteen degrees" if lang == "en" else "vijftien graden") in big
     rough = prompts.render(lang, "advice.closer", advice=Advice(AdviceKind.CLOSER, 3, rough=True))
     assert rough.startswith(prompts.catalogue(lang)["partly_seen"].strip())
+    far = prompts.render(lang, "advice.closer", advice=Advice(AdviceKind.CLOSER, 3, rough=True, by_colours=True))
+    assert far == prompts.render(lang, "advice.closer", advice=Advice(AdviceKind.CLOSER, 3))  # seen whole, far
 
 
 def test_unknown_language_or_prompt_is_an_error_naming_what_exists() -> None:

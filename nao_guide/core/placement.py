@@ -132,7 +132,10 @@ class Advice:
     amount: float = 0.0
     """Centimetres for a move, degrees for a turn, 0 otherwise; already rounded to what people can do."""
     rough: bool = False
-    """The pose it comes from is only a rough estimate (the instrument is partly out of view)."""
+    """The pose it comes from is only a rough estimate (the instrument is partly out of view, or seen by its
+    bars' colours only) ..."""
+    by_colours: bool = False
+    """... seen whole by its bars' colours, too far or turned for the key-frames (not "partly seen")."""
 
     @property
     def unit(self) -> str:
@@ -238,7 +241,7 @@ class Advisor:
         r = self.region
         return {"x": (r.x_max - r.x_min) / 2, "y": r.y_tolerance, "yaw": r.yaw_tolerance}[axis]
 
-    def advise(self, T_torso_instrument: np.ndarray | None, rough: bool = False) -> Advice:
+    def advise(self, T_torso_instrument: np.ndarray | None, rough: bool = False, by_colours: bool = False) -> Advice:
         if T_torso_instrument is None:
             self.good = False
             self.axis = None
@@ -266,18 +269,18 @@ class Advisor:
                 self.good = True
                 return Advice(AdviceKind.GOOD)
             self.axis = pending[0]
-        return self._instruction(self.axis, err[self.axis], rough)
+        return self._instruction(self.axis, err[self.axis], rough, by_colours and rough)
 
-    def _instruction(self, axis: str, error: float, rough: bool) -> Advice:
+    def _instruction(self, axis: str, error: float, rough: bool, by_colours: bool) -> Advice:
         c = self.config
         if axis == "x":
             kind = AdviceKind.CLOSER if error > 0 else AdviceKind.FARTHER
-            return Advice(kind, _round_cm(error, c.coarse_step_cm), rough)
+            return Advice(kind, _round_cm(error, c.coarse_step_cm), rough, by_colours)
         if axis == "y":
             kind = AdviceKind.RIGHT if error > 0 else AdviceKind.LEFT
-            return Advice(kind, _round_cm(error, c.coarse_step_cm), rough)
+            return Advice(kind, _round_cm(error, c.coarse_step_cm), rough, by_colours)
         kind = AdviceKind.CLOCKWISE if error > 0 else AdviceKind.ANTICLOCKWISE
-        return Advice(kind, _round_deg(error, c.fine_turn_deg), rough)
+        return Advice(kind, _round_deg(error, c.fine_turn_deg), rough, by_colours)
 
 
 def advise(T_torso_instrument: np.ndarray | None, region: AcceptedRegion = ACCEPTED) -> Advice:

@@ -18,7 +18,7 @@ from nao_guide.core.placement import ACCEPTED, AcceptedRegion, Advice, AdviceKin
 from nao_guide.core.player import Unplayable
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.beater import HeadSighting
-from nao_guide.core.vision.detector import Detection, InstrumentDetector
+from nao_guide.core.vision.detector import Detection, InstrumentDetector, Reason
 from nao_guide.guide.events import (
     Finished,
     GuideEvent,
@@ -241,7 +241,7 @@ class Guide:
             rough = not det.found and pose is not None
             self._look_toward(next_search(self._head) if pose is None
                               else posture_for(pose, self.detector.instrument.corners, self.gaze))
-            advice = self.advisor.advise(pose, rough)
+            advice = self.advisor.advise(pose, rough, by_colours=det.reason is Reason.ROUGH)
             self._emit(self._preview(frame, det, pose, advice))
             if advice.kind in (AdviceKind.TABLE_HIGH, AdviceKind.TABLE_LOW):
                 table_looks += 1  # seen so on a few looks in a row: nothing the visitor can slide fixes it
