@@ -14,6 +14,7 @@ from nao_guide.app import AppConfig, NaoGuideApp, Session
 from nao_guide.core.nao_model import Side
 from nao_guide.core.placement import Advice, AdviceKind
 from nao_guide.guide import (
+    EyesChanged,
     GuideResult,
     GuideStopped,
     HeadMark,
@@ -81,10 +82,13 @@ class FakeGuide:
     def place(self) -> bool:
         self._stage(Stage.PLACEMENT)
         self._say("place_request", "Please put the metallophone in front of me.")
+        self._emit(EyesChanged(self.t, "searching"))
         closer = Advice(AdviceKind.CLOSER, 2.0)
         self._emit(Preview(self.t, CARD, (320.0, 240.0), (330.0, 200.0), closer, found=True))
+        self._emit(EyesChanged(self.t, "seen"))
         self._say("advice.closer", "Please move it two centimetres closer to me.", closer)
         self._wait_continue()
+        self._emit(EyesChanged(self.t, "good"))
         self._emit(Placed(self.t, 12.0))
         self._say("good", "That is a good position. Stop moving it.", Advice(AdviceKind.GOOD))
         self.result.placed = True

@@ -26,6 +26,7 @@ from nao_guide.core.vision.calibration import nominal_calibration
 from nao_guide.core.vision.detector import Detection
 from nao_guide.core.vision.pose import project_plane
 from nao_guide.guide import (
+    EyesChanged,
     Finished,
     Guide,
     GuideConfig,
@@ -37,7 +38,7 @@ from nao_guide.guide import (
     Stage,
     StageChanged,
 )
-from nao_guide.robot.base import CameraImage
+from nao_guide.robot.base import CameraImage, EyeState
 from nao_guide.robot.sim.scenario import Grip, default_scenario, with_overrides
 from nao_guide.robot.sim.visitor import STUBBORN, SimVisitor, VisitorConfig
 
@@ -74,6 +75,7 @@ class FakeRobot:
         self.safe_moves: list[float] = []
         self.hands: dict[Side, bool] = {}
         self.rested = False
+        self.eyes: list[EyeState] = []
 
     def time(self) -> float:
         return self.sim.time
@@ -88,6 +90,9 @@ class FakeRobot:
     def head_touched(self) -> bool:
         touched, self.sim.touched = self.sim.touched, False
         return touched
+
+    def set_eyes(self, state: EyeState) -> None:
+        self.eyes.append(state)
 
     def open_hand(self, side: Side) -> None:
         self.hands[side] = False
@@ -212,6 +217,21 @@ def test_a_visitor_following_the_advice_gets_it_into_a_good_position(seed: int) 
     assert any(p.blue_px is not None and p.found for p in previews)
     good = [p for p in previews if p.advice is not None and p.advice.kind is AdviceKind.GOOD]
     assert good and all(p.blue_px is not None and math.dist(p.blue_px, p.green_px) <= _inner_px(guide) for p in good)
+
+
+def test_the_eyes_show_searching_seen_good_and_then_nothing_in_particular() -> None:
+    guide, robot, _sim, events = _world(1)
+    assert guide.place()
+    assert robot.eyes[0] == "searching" and robot.eyes[-1] == "neutral"
+    assert robot.eyes.index("seen") < robot.eyes.index("good")
+    assert all(a != b for a, b in itertools.pairwise(robot.eyes))  # told only when they change
+    assert [e.state for e in events if isinstance(e, EyesChanged)] == robot.eyes  # the UI mirrors them
+
+
+def test_a_problem_shows_in_the_eyes() -> None:
+    guide, robot, _sim, _events = _world(0, config=GuideConfig(placement_limit=20.0), with_visitor=False)
+    assert not guide.place()
+    assert robot.eyes == ["searching", "problem"]
 
 
 def test_instructions_are_paced_not_nagging() -> None:

@@ -15,12 +15,17 @@ import qi
 from nao_guide.core import nao_model as nm
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.kinematics.trajectory import plan
-from nao_guide.robot.base import CameraImage, CameraTimeout, CannotConnect, MotorHot, Robot, RobotError
+from nao_guide.core.placement import ACCEPTED
+from nao_guide.core.vision.detector import InstrumentDetector
+from nao_guide.core.vision.keyframes import DEFAULT_SET, load_keyframe_set
+from nao_guide.guide import Guide, Said
+from nao_guide.robot.base import EYE_COLOURS, CameraImage, CameraTimeout, CannotConnect, MotorHot, Robot, RobotError
 from nao_guide.robot.connect import is_simulation, open_robot, robot_session
 from nao_guide.robot.naoqi import names as api
 from nao_guide.robot.naoqi.images import decode_image, optical_pose
 from nao_guide.robot.naoqi.names import Credentials, load_credentials, parse_robot_url
 from nao_guide.robot.naoqi.robot import QiRobot, QiSettings, naoqi_keys
+from nao_guide.robot.sim.camera_lens import rendered_calibration
 from nao_guide.robot.sim.scenario import default_scenario, with_overrides
 from nao_guide.robot.virtual_nao import VirtualNao
 from nao_guide.robot.virtual_nao.front_door import error_reply, read_capabilities
@@ -257,6 +262,28 @@ def test_speech_is_recorded(nao, robot):
     robot.say("Please put the instrument in front of me")
     assert time.monotonic() - t0 >= 8 / 20.0 - 0.02  # say() lasts as long as speaking (8 words at 20 per s)
     assert nao.spoken[-1][1] == "Please put the instrument in front of me"
+
+
+def test_the_eyes_are_alleds_face_leds(nao, robot):
+    for state, colour in EYE_COLOURS.items():
+        robot.set_eyes(state)
+        assert nao.services["ALLeds"].colours["FaceLeds"] == colour
+
+
+def test_the_eyes_follow_the_guide_over_libqi(nao, robot):
+    """A placement over libqi: the virtual NAO's eye LEDs go searching -> ... -> good -> neutral."""
+    with nao.world.lock:
+        nao.world.sim.place_instrument(ACCEPTED.nominal_pose())
+    scenario = nao.world.sim.scenario
+    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET),
+                                           rendered_calibration(scenario.camera, scenario.seed))
+    guide = Guide(robot, detector)
+    guide.listener = lambda e: guide.press_continue() if isinstance(e, Said) and e.key == "press_head" else None
+    start = len(nao.services["ALLeds"].fades)
+    assert guide.place()
+    shown = [c for _, name, c in nao.services["ALLeds"].fades[start:] if name == "FaceLeds"]
+    assert shown[0] == EYE_COLOURS["searching"] and shown[-1] == EYE_COLOURS["neutral"]
+    assert shown[-2] == EYE_COLOURS["good"]
 
 
 def test_a_head_touch_is_seen_once(nao, robot):

@@ -18,7 +18,7 @@ from textual.message import Message
 from nao_guide.app.bridge import GuideBridge
 from nao_guide.app.config import AppConfig, Connector, GuideLike, Session
 from nao_guide.core.tomlfile import FileProblem
-from nao_guide.robot.base import RobotError
+from nao_guide.robot.base import EyeState, RobotError
 
 if TYPE_CHECKING:
     import numpy as np
@@ -174,6 +174,9 @@ class RealTime:
 
     def head_touched(self) -> bool:
         return self._robot.head_touched()
+
+    def set_eyes(self, state: EyeState) -> None:
+        self._robot.set_eyes(state)
 
     def open_hand(self, side: Side) -> None:
         self._robot.open_hand(side)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from nao_guide.bench.vision import BENCH_PRESETS, SUCCESS_MM, Conditions, _stats, drop_offs, true_poses
+from nao_guide.bench.vision import BENCH_PRESETS, SUCCESS_MM, Conditions, drop_offs, median_p95, true_poses
 from nao_guide.core.gaze import DEFAULT_GAZE, GazeConfig, clamp_posture
 from nao_guide.core.nao_model import HEAD_JOINTS
 from nao_guide.core.vision.detector import InstrumentDetector
@@ -110,11 +110,11 @@ def summarize(searches: list[Search], seed: int, gaze: GazeConfig = DEFAULT_GAZE
     seen = [s for s in searches if s.kind]
     out: dict[str, object] = {"seed": seed, **_rates(searches)}
     out["found_rate_without_dark"] = _rates([s for s in searches if s.preset != "dark"])["found_rate"]
-    out["position_error_mm"] = _stats([s.camera_error_mm for s in seen])
+    out["position_error_mm"] = median_p95([s.camera_error_mm for s in seen])
     out["position_error_mm_max"] = round(max((s.camera_error_mm for s in seen), default=math.nan), 2)
-    out["torso_position_error_mm"] = _stats([s.torso_error_mm for s in seen])
-    out["looks"] = _stats([float(s.looks) for s in seen])
-    out["search_cpu_ms"] = _stats([s.cpu_ms for s in searches])
+    out["torso_position_error_mm"] = median_p95([s.torso_error_mm for s in seen])
+    out["looks"] = median_p95([float(s.looks) for s in seen])
+    out["search_cpu_ms"] = median_p95([s.cpu_ms for s in searches])
     out["by_lighting"] = {p: _rates([s for s in searches if s.preset == p]) for p in BENCH_PRESETS}
     out["postures"] = [list(p) for p in gaze.search]
     out["notes"] = ("found_rate counts a drop-off found when some look saw it (by the key-frames or the bars' "

@@ -215,18 +215,18 @@ def _summary(outcomes: list[Outcome], trials: list[Trial], track: list[Outcome] 
         "success_rate": rate(in_view),
         "found_rate": round(len(found) / len(in_view), 4) if in_view else None,
         "within_5mm_rate": share(lambda o: o.error_mm < CLOSE_MM),
-        "position_error_mm": _stats([o.error_mm for o in found]),
+        "position_error_mm": median_p95([o.error_mm for o in found]),
         "camera_frame": {"success_rate": share(lambda o: o.camera_error_mm < SUCCESS_MM),
                          "within_5mm_rate": share(lambda o: o.camera_error_mm < CLOSE_MM),
-                         "position_error_mm": _stats([o.camera_error_mm for o in found]),
-                         "yaw_error_deg": _stats([o.camera_yaw_deg for o in found]),
+                         "position_error_mm": median_p95([o.camera_error_mm for o in found]),
+                         "yaw_error_deg": median_p95([o.camera_yaw_deg for o in found]),
                          "by_lighting": {p: share(lambda o: o.camera_error_mm < CLOSE_MM,
                                                   [(o, t) for o, t in in_view if t.lighting == p])
                                          for p in BENCH_PRESETS}},
-        "yaw_error_deg": _stats([o.yaw_deg for o in found]),
-        "detect_ms": _stats([o.ms for o, _ in in_view]),
-        "track_ms": _stats([o.ms for o in track]) if track else _stats([o.ms for o, _ in in_view]),
-        "detect_wall_ms": _stats([o.wall_ms for o, _ in in_view]),
+        "yaw_error_deg": median_p95([o.yaw_deg for o in found]),
+        "detect_ms": median_p95([o.ms for o, _ in in_view]),
+        "track_ms": median_p95([o.ms for o in track]) if track else median_p95([o.ms for o, _ in in_view]),
+        "detect_wall_ms": median_p95([o.wall_ms for o, _ in in_view]),
         "by_lighting": {p: rate([(o, t) for o, t in in_view if t.lighting == p]) for p in BENCH_PRESETS},
         "by_region": {r: rate([(o, t) for o, t in in_view if t.region == r]) for r in ("accepted", "near")},
         "not_found_reasons": reasons,
@@ -248,7 +248,7 @@ def _times_faster(slow: object, fast: object) -> float | None:
     return round(a / b, 2) if a is not None and b else None
 
 
-def _stats(xs: list[float]) -> dict[str, float | None]:
+def median_p95(xs: list[float]) -> dict[str, float | None]:
     v = np.array([x for x in xs if not math.isnan(x)], float)
     if not len(v):
         return {"median": None, "p95": None}
@@ -295,10 +295,10 @@ def run_vision_benchmark(kset: KeyFrameSet, trials: int = 300, seed: int = 0, pi
         "success_rate": round(len(tracked_ok) / len(rec.track), 4) if rec.track else None,
         "tracked_fraction": round(rec.track_modes.count("track") / len(rec.track_modes), 4) if rec.track_modes
         else None,
-        "position_error_mm": _stats([o.error_mm for o in rec.track if o.found]),
-        "yaw_error_deg": _stats([o.yaw_deg for o in rec.track if o.found]),
-        "camera_frame_position_error_mm": _stats([o.camera_error_mm for o in rec.track if o.found]),
-        "camera_frame_yaw_error_deg": _stats([o.camera_yaw_deg for o in rec.track if o.found]),
+        "position_error_mm": median_p95([o.error_mm for o in rec.track if o.found]),
+        "yaw_error_deg": median_p95([o.yaw_deg for o in rec.track if o.found]),
+        "camera_frame_position_error_mm": median_p95([o.camera_error_mm for o in rec.track if o.found]),
+        "camera_frame_yaw_error_deg": median_p95([o.camera_yaw_deg for o in rec.track if o.found]),
     }
     for key in COMPARED:
         summary = _summary(rec.outcomes[key], rec.trials, None)
@@ -366,8 +366,8 @@ def _drop_off(detector: InstrumentDetector, trials: int, seed: int, c: Condition
         "trials": trials,
         "found_rate": round(len(found) / trials, 4),
         "wrong_rate": round(sum(o.error_mm >= SUCCESS_MM for o in found) / trials, 4),
-        "position_error_mm": _stats([o.error_mm for o in found]),
-        "detect_ms": _stats([o.ms for o in outcomes]),
+        "position_error_mm": median_p95([o.error_mm for o in found]),
+        "detect_ms": median_p95([o.ms for o in outcomes]),
         "not_found_reasons": reasons,
         "region": {"x_m": list(VISITOR_DROP_X), "abs_y_max_m": VISITOR_DROP_Y,
                    "abs_yaw_max_deg": round(math.degrees(VISITOR_DROP_YAW), 1)},

@@ -50,6 +50,7 @@ shows: the crosses, the beater heads).
 """
 
 from nao_guide.guide.events import (
+    EyesChanged,
     Finished,
     GuideEvent,
     GuideResult,
@@ -73,6 +74,7 @@ from nao_guide.performer.events import Done, NoteHeard, Paused, PlayEvent, Resum
 __all__ = [
     "DEFAULT_GUIDE",
     "Done",
+    "EyesChanged",
     "Finished",
     "Guide",
     "GuideConfig",

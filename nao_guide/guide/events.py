@@ -16,6 +16,7 @@ import numpy as np
 
 from nao_guide.core.placement import Advice
 from nao_guide.performer import HeadMark, NoteStruck, PerformanceReport, PlayEvent, Problem, ServoProgress
+from nao_guide.robot.base import EyeState
 
 
 class Stage(StrEnum):
@@ -65,6 +66,14 @@ class Preview:
 
 
 @dataclass(frozen=True)
+class EyesChanged:
+    """What the robot's eye LEDs show now (a UI mirrors them)."""
+
+    time: float
+    state: EyeState
+
+
+@dataclass(frozen=True)
 class Placed:
     time: float
     seconds: float
@@ -96,7 +105,7 @@ class Finished:
     result: GuideResult
 
 
-GuideEvent = StageChanged | Said | Preview | Placed | Problem | Finished | PlayEvent
+GuideEvent = StageChanged | Said | Preview | EyesChanged | Placed | Problem | Finished | PlayEvent
 Listener = Callable[[GuideEvent], None]
 
 
@@ -110,5 +119,5 @@ class SimHooks(Protocol):
         """Robot time has reached `now`: do what a person would have done by then."""
 
 
-__all__ = ["Finished", "GuideEvent", "GuideResult", "HeadMark", "Listener", "NoteStruck", "Placed", "Preview",
-           "Problem", "Said", "ServoProgress", "SimHooks", "Stage", "StageChanged"]
+__all__ = ["EyesChanged", "Finished", "GuideEvent", "GuideResult", "HeadMark", "Listener", "NoteStruck", "Placed",
+           "Preview", "Problem", "Said", "ServoProgress", "SimHooks", "Stage", "StageChanged"]

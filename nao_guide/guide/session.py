@@ -20,6 +20,7 @@ from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.beater import HeadSighting
 from nao_guide.core.vision.detector import Detection, InstrumentDetector, Reason
 from nao_guide.guide.events import (
+    EyesChanged,
     Finished,
     GuideEvent,
     GuideResult,
@@ -37,7 +38,7 @@ from nao_guide.guide.pacing import DEFAULT_GUIDE, GuideConfig, Pacing
 from nao_guide.guide.preview import head_marks, placement_preview, target_px
 from nao_guide.performer import Ear, PerformanceReport, PerformanceStopped, Performer, wait_polling
 from nao_guide.prompts import render
-from nao_guide.robot.base import CameraImage, Robot
+from nao_guide.robot.base import CameraImage, EyeState, Robot
 from nao_guide.speech import Speaker
 
 GripAsk = Literal["beater_request", "regrip", "beater_not_seen"]
@@ -70,6 +71,7 @@ class Guide:
                                    servo_enabled=servo_enabled, region=region, on_heads=self._on_heads,
                                    speak=self._performer_said, lang=lang)
         self.gaze = gaze
+        self._eye_state: EyeState | None = None
         self._head: HeadPosture | None = None
         """Where the guide last pointed the head (None: not yet, wherever it is)."""
         self.stage = Stage.CONNECT
@@ -122,7 +124,15 @@ class Guide:
         else:  # no speaker: the robot's own say() on this thread (the simulation records it)
             self.robot.say(text)
 
+    def _eyes(self, state: EyeState) -> None:
+        """Show `state` on the eye LEDs (and tell the UI), when it changes."""
+        if state != self._eye_state:
+            self._eye_state = state
+            self.robot.set_eyes(state)
+            self._emit(EyesChanged(self._now(), state))
+
     def _problem(self, message: str) -> None:
+        self._eyes("problem")
         self._emit(Problem(self._now(), message))
 
     def _performer_said(self, text: str) -> None:
@@ -219,6 +229,7 @@ class Guide:
         self._set_stage(Stage.PLACEMENT)
         cfg = self.config
         self.advisor.reset()
+        self._eyes("searching")
         start = self._now()
         pacing = Pacing()  # the request counts as "not seen" said: time to bring it before being reminded
         pacing.said(Advice(AdviceKind.NOT_SEEN), None, start, self.advisor,
@@ -242,6 +253,7 @@ class Guide:
             self._look_toward(next_search(self._head) if pose is None
                               else posture_for(pose, self.detector.instrument.corners, self.gaze))
             advice = self.advisor.advise(pose, rough, by_colours=det.reason is Reason.ROUGH)
+            self._eyes("searching" if pose is None else "good" if advice.kind is AdviceKind.GOOD else "seen")
             self._emit(self._preview(frame, det, pose, advice))
             if advice.kind in (AdviceKind.TABLE_HIGH, AdviceKind.TABLE_LOW):
                 table_looks += 1  # seen so on a few looks in a row: nothing the visitor can slide fixes it
@@ -263,6 +275,7 @@ class Guide:
                     self._emit(Placed(now, good_at - start))
                     if not self._ask_and_wait("press_head", "press_head_again"):
                         return self._give_up_placement("no touch on my head", "give_up_touch")
+                    self._eyes("neutral")
                     return True
                 continue
             good_looks = 0

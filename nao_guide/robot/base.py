@@ -9,7 +9,7 @@ simulation tests `robot.sim is not None`, it never probes a robot for what it ca
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, TypeAlias, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 
@@ -18,6 +18,13 @@ from nao_guide.core.stance import Tilt
 
 if TYPE_CHECKING:
     from nao_guide.robot.sim.world import Simulation
+
+EyeState = Literal["searching", "seen", "good", "problem", "neutral"]
+"""What NAO's eyes show while it guides a visitor: looking for the instrument, seen it (not yet in place),
+in a good position, something a person must see to, nothing in particular."""
+EYE_COLOURS: dict[EyeState, int] = {"searching": 0x0040FF, "seen": 0xFFA000, "good": 0x00E040,
+                                    "problem": 0xFF0000, "neutral": 0xFFFFFF}
+"""Each state's colour, 0xRRGGBB (ALLeds.fadeRGB's form): blue, amber, green, red, white."""
 
 SimControls: TypeAlias = "Simulation"
 """What only the simulation can do: its world (robot/sim/world.py) -- move the instrument, hand over beaters,
@@ -146,6 +153,10 @@ class Robot(Protocol):
     def say(self, text: str) -> None: ...
 
     def head_touched(self) -> bool: ...
+
+    def set_eyes(self, state: EyeState) -> None:
+        """Show `state` on the eye LEDs (ALLeds.fadeRGB on FaceLeds, EYE_COLOURS)."""
+        ...
 
     def open_hand(self, side: Side) -> None: ...
 

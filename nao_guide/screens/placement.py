@@ -12,6 +12,7 @@ from textual.binding import BindingType
 from textual.widgets import Label
 
 from nao_guide.core.placement import Advice
+from nao_guide.robot.base import EYE_COLOURS, EyeState
 from nao_guide.screens import keys
 from nao_guide.screens.base import CameraScreen
 from nao_guide.widgets.camera_view import CameraView
@@ -41,6 +42,7 @@ class PlacementScreen(CameraScreen):
     def side_panel(self) -> ComposeResult:
         yield Label(self.w("where"), classes="side-title")
         yield Label(self.w("waiting"), id="status")
+        yield Label("", id="eyes")
         yield Label(self.w("crosses"), id="legend")
         yield Label("", id="keys-help")
 
@@ -61,11 +63,13 @@ class PlacementScreen(CameraScreen):
         self.query_one("#keys-help", Label).update(text)
 
     def guide_event(self, event: Any) -> None:
-        from nao_guide.guide import Placed, Preview, Problem, Said, StageChanged
+        from nao_guide.guide import EyesChanged, Placed, Preview, Problem, Said, StageChanged
 
         if isinstance(event, StageChanged) and event.stage.value == "placement":
             self._keys_help()
             self.query_one("#status", Label).update(self.w("looking"))
+        if isinstance(event, EyesChanged):
+            self.query_one("#eyes", Label).update(self.eyes_words(event.state))
         if self.host.stage not in ("placement", "connect"):
             if isinstance(event, Said):
                 self.log_said(event.text)
@@ -89,6 +93,10 @@ class PlacementScreen(CameraScreen):
             self.query_one("#status", Label).update(self.w("good", seconds=f"{event.seconds:.0f}"))
         elif isinstance(event, Problem):
             self.query_one("#status", Label).update(f"[b]{event.message}[/b]")
+
+    def eyes_words(self, state: EyeState) -> str:
+        """The robot's eyes as the screen mirrors them: a dot of their colour and what it means."""
+        return self.w("eyes", colour=f"#{EYE_COLOURS[state]:06x}", state=self.w(f"eyes.{state}"))
 
     def flow_ended(self, stopped: bool, reason: str) -> None:
         self.instruct(self.ended(stopped, reason))

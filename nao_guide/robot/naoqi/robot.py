@@ -33,7 +33,16 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.kinematics.trajectory import Trajectory, plan
 from nao_guide.core.stance import Tilt
-from nao_guide.robot.base import CameraImage, CameraTimeout, CannotConnect, ConnectionLost, RobotError, SimControls
+from nao_guide.robot.base import (
+    EYE_COLOURS,
+    CameraImage,
+    CameraTimeout,
+    CannotConnect,
+    ConnectionLost,
+    EyeState,
+    RobotError,
+    SimControls,
+)
 from nao_guide.robot.latency import LatencyMeter
 from nao_guide.robot.naoqi import names as api
 from nao_guide.robot.naoqi.images import decode_image, optical_pose
@@ -61,7 +70,11 @@ relaxed while still on its way the beaters would stay lower than the pose that l
 REST_SETTLE_TIMEOUT = 0.5
 """... for at most this long after the move's end (s); then they are relaxed wherever they are."""
 """wait_until looks at the link (a fault, a failed move) at least this often while it waits on the wall clock, s."""
-OPTIONAL_SERVICES = ("ALRobotPosture", "ALAudioDevice")
+OPTIONAL_SERVICES = ("ALRobotPosture", "ALAudioDevice", "ALLeds")
+EYE_LEDS = "FaceLeds"
+"""ALLeds' group of both eyes' LEDs."""
+EYE_FADE = 0.1
+"""How long the eyes take to change colour, s (fadeRGB returns when it is done)."""
 HAND_EXTRA_TIMEOUT = 2.0
 """Opening or closing a hand may take this much longer than a quick call, s."""
 UNSUBSCRIBE_TIMEOUT_MS = 2000
@@ -376,6 +389,11 @@ class QiRobot:
     # --- people -----------------------------------------------------------------------------------------
     def say(self, text: str) -> None:
         self._call("ALTextToSpeech", "say", str(text), timeout=SAY_TIMEOUT + SAY_TIMEOUT_PER_WORD * len(text.split()))
+
+    def set_eyes(self, state: EyeState) -> None:
+        """ALLeds.fadeRGB on both eyes (a robot serving no ALLeds keeps its eyes as they are)."""
+        if "ALLeds" in self._services:
+            self._call("ALLeds", "fadeRGB", EYE_LEDS, EYE_COLOURS[state], EYE_FADE)
 
     def head_touched(self) -> bool:
         """True once per touch of any head sensor since the last call (the watchdog reads them at 10 Hz)."""

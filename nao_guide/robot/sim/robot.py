@@ -9,7 +9,7 @@ from nao_guide.core import nao_model as nm
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.kinematics.trajectory import plan
 from nao_guide.core.stance import Tilt, tilt_of
-from nao_guide.robot.base import CameraImage, RobotError
+from nao_guide.robot.base import CameraImage, EyeState, RobotError
 from nao_guide.robot.latency import LatencyMeter
 from nao_guide.robot.sim.body import INERTIAL_NOISE_DEG
 from nao_guide.robot.sim.camera_delivery import FrameClock
@@ -60,6 +60,8 @@ class SimRobot:
     def __init__(self, sim: Simulation | None = None) -> None:
         self.sim: Simulation = sim or Simulation()
         self.spoken: list[str] = []
+        self.eyes: list[tuple[float, EyeState]] = []
+        """What the eye LEDs were told to show, with the simulated time."""
         self.stiffness = dict.fromkeys(nm.JOINTS, 1.0)
         self._frames = FrameClock(self.sim.scenario.camera, self.sim.scenario.seed)
         self._latency = LatencyMeter(0.0)
@@ -150,6 +152,9 @@ class SimRobot:
 
     def head_touched(self) -> bool:
         return self.sim.take_head_touch()
+
+    def set_eyes(self, state: EyeState) -> None:
+        self.eyes.append((self.sim.time, state))
 
     def open_hand(self, side: nm.Side) -> None:
         self.sim.set_hand(side, closed=False)

@@ -1,7 +1,7 @@
 """The simulation served as a virtual NAO: NAOqi-shaped services over libqi, backed by the MuJoCo world.
 
 `VirtualNao(scenario).start()` runs the simulated world in real time on its own thread and registers
-ALMotion, ALRobotPosture, ALVideoDevice, ALTextToSpeech, ALMemory and ALAudioDevice on a libqi session, with
+ALMotion, ALRobotPosture, ALVideoDevice, ALTextToSpeech, ALLeds, ALMemory and ALAudioDevice on a libqi session, with
 the call signatures and return shapes of NAOqi 2.x. Anything that talks to a NAO with the `qi` package
 (QiRobot, a Choregraphe-style script) can drive it at tcp://127.0.0.1:9559. Blocking calls
 (angleInterpolation, say, ...) return futures that the world completes, so no call holds another up.
@@ -30,9 +30,9 @@ from __future__ import annotations
 
 from nao_guide.robot.virtual_nao.motion import ALMotion, ALRobotPosture
 from nao_guide.robot.virtual_nao.server import NaoGuideSimulation, TlsFiles, VirtualNao, serve
-from nao_guide.robot.virtual_nao.services import ALAudioDevice, ALMemory, ALTextToSpeech
+from nao_guide.robot.virtual_nao.services import ALAudioDevice, ALLeds, ALMemory, ALTextToSpeech
 from nao_guide.robot.virtual_nao.video import ALVideoDevice, Faults
 from nao_guide.robot.virtual_nao.world import NaoqiError, World
 
-__all__ = ["ALAudioDevice", "ALMemory", "ALMotion", "ALRobotPosture", "ALTextToSpeech", "ALVideoDevice", "Faults",
-           "NaoGuideSimulation", "NaoqiError", "TlsFiles", "VirtualNao", "World", "serve"]
+__all__ = ["ALAudioDevice", "ALLeds", "ALMemory", "ALMotion", "ALRobotPosture", "ALTextToSpeech", "ALVideoDevice",
+           "Faults", "NaoGuideSimulation", "NaoqiError", "TlsFiles", "VirtualNao", "World", "serve"]

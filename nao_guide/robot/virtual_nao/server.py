@@ -24,7 +24,13 @@ from nao_guide.robot.sim.scenario import Scenario, default_scenario
 from nao_guide.robot.sim.world import Simulation
 from nao_guide.robot.virtual_nao.front_door import FrontDoor
 from nao_guide.robot.virtual_nao.motion import ALMotion, ALRobotPosture
-from nao_guide.robot.virtual_nao.services import NORMAL_TEMPERATURE, ALAudioDevice, ALMemory, ALTextToSpeech
+from nao_guide.robot.virtual_nao.services import (
+    NORMAL_TEMPERATURE,
+    ALAudioDevice,
+    ALLeds,
+    ALMemory,
+    ALTextToSpeech,
+)
 from nao_guide.robot.virtual_nao.video import ALVideoDevice, Faults
 from nao_guide.robot.virtual_nao.world import NaoqiError, World, expand_names
 
@@ -137,6 +143,7 @@ class VirtualNao:
             "ALRobotPosture": ALRobotPosture(self.world, motion),
             "ALVideoDevice": video,
             "ALTextToSpeech": ALTextToSpeech(self.world, self.words_per_second),
+            "ALLeds": ALLeds(self.world),
             "ALMemory": memory,
             "ALAudioDevice": ALAudioDevice(self.world),
             "NaoGuideSimulation": NaoGuideSimulation(self),

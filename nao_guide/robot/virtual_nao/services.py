@@ -1,4 +1,4 @@
-"""ALTextToSpeech, ALMemory (keys, events, head touches) and ALAudioDevice of the virtual NAO."""
+"""ALTextToSpeech, ALLeds, ALMemory (keys, events, head touches) and ALAudioDevice of the virtual NAO."""
 
 from __future__ import annotations
 
@@ -63,6 +63,29 @@ class ALTextToSpeech:
 
     def setVolume(self, volume: float) -> None:
         self._volume = min(max(number(volume, "volume"), 0.0), 1.0)
+
+
+class ALLeds:
+    """The eye and ear LEDs: each group's colour as last faded to, and every fade with its time."""
+
+    def __init__(self, world: World) -> None:
+        self._w = world
+        self.colours: dict[str, int] = {}
+        self.fades: list[tuple[float, str, int]] = []
+
+    def fadeRGB(self, name: str, rgb: int, duration: float) -> None:
+        colour = int(rgb)
+        if not 0 <= colour <= 0xFFFFFF:
+            raise NaoqiError(f"ALLeds.fadeRGB: colour {rgb!r} is not 0xRRGGBB")
+        with self._w.lock:
+            self.colours[str(name)] = colour
+            self.fades.append((self._w.sim.time, str(name), colour))
+        number(duration, "duration")
+
+    def getIntensity(self, name: str) -> float:
+        """How bright the group is (its brightest channel, 0-1)."""
+        colour = self.colours.get(str(name), 0xFFFFFF)
+        return max((colour >> shift) & 0xFF for shift in (16, 8, 0)) / 255.0
 
 
 class _Subscription:
