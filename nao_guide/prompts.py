@@ -287,13 +287,27 @@ VARIANTS = tuple(_PREFIX["en"])
 
 def _advice_text(lang: str, kind: str, variant: str, advice: Advice) -> str:
     table = _EXPLICIT if variant == "wrong_way_explicit" else _SHORT if variant in SHORT_VARIANTS else _DIRECTIONS
-    side = kind in SIDE_KINDS
-    words = _SIDE_WORDS[lang][Side(kind)] if side else {}
-    body = table[lang]["side" if side else kind].format(amount=amount_words(lang, advice), **words)
+    body = _move_words(table, lang, kind, advice)
+    if advice.also is not None:  # the second move in the same sentence, said the short way
+        verb = _MOVE_VERB[lang] if advice.kind in TURNS and advice.also.kind in MOVES else ""
+        body = (body.rstrip(".") + _AND[lang] + verb
+                + _move_words(_SHORT, lang, advice.also.kind.value, advice.also))
     prefix = _PREFIX[lang][variant]
     if advice.rough and not advice.by_colours and variant in ("", "again"):
         prefix = _FIXED[lang]["partly_seen"] + prefix
     return prefix + body
+
+
+def _move_words(table: dict[str, dict[str, str]], lang: str, kind: str, advice: Advice) -> str:
+    side = kind in SIDE_KINDS
+    words = _SIDE_WORDS[lang][Side(kind)] if side else {}
+    return table[lang]["side" if side else kind].format(amount=amount_words(lang, advice), **words)
+
+
+_AND = {"en": " and ", "nl": " en "}
+"""Joins an instruction's two moves ..."""
+_MOVE_VERB = {"en": "move it ", "nl": "schuif hem "}
+"""... and says the second one's verb when the first was a turn ("turn it ... and move it ...")."""
 
 
 def all_keys() -> list[str]:

@@ -18,8 +18,9 @@ import pytest
 
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.frames import instrument_pose, planar_yaw
+from nao_guide.core.gaze import DEFAULT_GAZE
 from nao_guide.core.instrument import load_instrument
-from nao_guide.core.nao_model import Side
+from nao_guide.core.nao_model import HEAD_JOINTS, Side
 from nao_guide.core.placement import ACCEPTED, AdviceKind
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.calibration import nominal_calibration
@@ -76,6 +77,7 @@ class FakeRobot:
         self.hands: dict[Side, bool] = {}
         self.rested = False
         self.eyes: list[EyeState] = []
+        self.head_moves: list[tuple[float, tuple[float, ...]]] = []
 
     def time(self) -> float:
         return self.sim.time
@@ -118,6 +120,8 @@ class FakeRobot:
 
     def start_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> float:
         """Moves take their time at once here (as follow_trajectory), so the move has ended on return."""
+        if tuple(names) == HEAD_JOINTS:
+            self.head_moves.append((self.sim.time, tuple(float(a) for a in angles[-1])))
         self.follow_trajectory(names, times, angles)
         return self.sim.time
 
@@ -226,6 +230,35 @@ def test_the_eyes_show_searching_seen_good_and_then_nothing_in_particular() -> N
     assert robot.eyes.index("seen") < robot.eyes.index("good")
     assert all(a != b for a, b in itertools.pairwise(robot.eyes))  # told only when they change
     assert [e.state for e in events if isinstance(e, EyesChanged)] == robot.eyes  # the UI mirrors them
+
+
+def test_an_instrument_that_leaves_the_view_is_looked_for_before_it_is_asked_for() -> None:
+    """Seen once, then gone (moved out of the turned head's view): the head goes round its search postures
+    before the robot says it cannot see the metallophone."""
+    guide, robot, sim, events = _world(0, config=GuideConfig(placement_limit=30.0), with_visitor=False)
+    sim.pose = instrument_pose(0.30, 0.05, ACCEPTED.nominal_height, 0.2)
+    looks: list[str] = []
+
+    def listen(event: GuideEvent) -> None:
+        events.append(event)
+        if isinstance(event, Preview) and "told" in looks:
+            looks.append("seen" if event.blue_px is not None else "unseen")
+            seen = looks.count("seen")
+            if seen < 8:  # being moved after the first instruction ...
+                sim.pose = instrument_pose(0.30 - 0.004 * seen, 0.05, ACCEPTED.nominal_height, 0.2)
+            elif seen == 8:  # ... out of the view
+                sim.pose = instrument_pose(0.30, 0.8, ACCEPTED.nominal_height, 0.0)
+        if isinstance(event, Said) and event.advice is not None and event.advice.axis and "told" not in looks:
+            looks.append("told")
+        if isinstance(event, Said) and event.key.startswith("advice.not_seen"):
+            looks.append("asked")
+
+    guide.listener = listen
+    guide.place()
+    gone, first_ask = looks.index("unseen"), looks.index("asked")
+    assert set(looks[gone:first_ask]) == {"unseen"} and first_ask - gone >= len(DEFAULT_GAZE.search)
+    turned = [tuple(a) for _, a in robot.head_moves]
+    assert set(DEFAULT_GAZE.search) <= set(turned)
 
 
 def test_a_problem_shows_in_the_eyes() -> None:

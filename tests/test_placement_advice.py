@@ -41,11 +41,25 @@ def test_following_any_advice_exactly_never_leads_away(x: float, y: float, yaw: 
     if advice.kind is AdviceKind.GOOD:
         assert ACCEPTED.contains(T)
         return
-    axis = ("x", "y", "yaw").index(advice.axis)
-    assert after_e[axis] < before_e[axis], (advice, before_e, after_e)
-    for other in range(3):  # one instruction at a time: the other axes are left alone
-        if other != axis:
-            assert math.isclose(after_e[other], before_e[other], abs_tol=1e-9)
+    moved = {("x", "y", "yaw").index(a.axis) for a in (advice, advice.also) if a is not None}
+    for axis in moved:
+        assert after_e[axis] < before_e[axis], (advice, before_e, after_e)
+    for other in set(range(3)) - moved:  # at most two moves an instruction: the other axis is left alone
+        assert math.isclose(after_e[other], before_e[other], abs_tol=1e-9)
+
+
+@given(xs, ys, yaws)
+@settings(max_examples=200, deadline=None)
+def test_a_second_move_is_said_only_while_its_axis_is_outside_the_region(x: float, y: float, yaw: float) -> None:
+    T = _pose(x, y, yaw)
+    advice = Advisor().advise(T)
+    region = {"x": (ACCEPTED.x_max - ACCEPTED.x_min) / 2, "y": ACCEPTED.y_tolerance, "yaw": ACCEPTED.yaw_tolerance}
+    error = dict(zip(("x", "y", "yaw"), _errors(T), strict=True))
+    if advice.also is not None:
+        assert advice.also.axis != advice.axis and error[advice.also.axis] > region[advice.also.axis]
+        assert advice.also.also is None
+    elif advice.axis:
+        assert all(error[a] <= region[a] for a in error if a != advice.axis)
 
 
 @given(xs, ys, yaws)

@@ -12,12 +12,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nao_guide.core.frames import instrument_pose, inverse
+from nao_guide.core.frames import instrument_pose, inverse, transform
 from nao_guide.core.gaze import posture_for
 from nao_guide.core.instrument import load_instrument
 from nao_guide.core.nao_model import HEAD_JOINTS
-from nao_guide.core.vision.coarse import BarColour, find_bars, homographies_dlt, hue_distance, learn_bar_colours
-from nao_guide.core.vision.detector import InstrumentDetector, Reason
+from nao_guide.core.vision.coarse import (
+    BarColour,
+    bars_in_colour,
+    find_bars,
+    homographies_dlt,
+    hue_distance,
+    learn_bar_colours,
+)
+from nao_guide.core.vision.detector import COLOUR_AGREEMENT, InstrumentDetector, Reason
 from nao_guide.core.vision.keyframes import DEFAULT_SET, load_keyframe_set
 from nao_guide.robot.base import CameraImage
 from nao_guide.robot.sim.robot import SimRobot
@@ -77,6 +84,22 @@ def test_a_first_put_down_far_or_turned_is_found_by_its_colours(lab: tuple[Simul
     assert sighting is not None and len(sighting.bars) >= 6
     error_mm = 1000 * float(np.linalg.norm(sighting.pose.T_camera_instrument[:3, 3] - truth[:3, 3]))
     assert error_mm <= COARSE_MM
+
+
+def test_a_pose_shifted_by_an_octave_does_not_show_the_bars_colours(lab: tuple[Simulation, SimRobot]) -> None:
+    """The check a pose from the synthesised views must pass: the true pose puts most bars on their colour, one
+    seven bars off (the look-alike octave) at most the five that overlap."""
+    sim, robot = lab
+    frame, truth = _look(sim, robot, 0.31, 0.04, 12.0)
+    calibration, colours = robot_calibration(sim.scenario), _colours()
+    n = len(INSTRUMENT.bars)
+    seen, _ = bars_in_colour(frame.bgr, calibration, INSTRUMENT, colours, truth)
+    assert seen >= COLOUR_AGREEMENT * n
+    octave = INSTRUMENT.bars[7].x - INSTRUMENT.bars[0].x
+    for shift in (octave, -octave):
+        shifted, _ = bars_in_colour(frame.bgr, calibration, INSTRUMENT, colours,
+                                    truth @ transform(np.eye(3), np.array([shift, 0.0, 0.0])))
+        assert shifted <= n - 7 < COLOUR_AGREEMENT * n
 
 
 def test_no_instrument_in_view_is_nothing_found(lab: tuple[Simulation, SimRobot]) -> None:

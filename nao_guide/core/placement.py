@@ -11,7 +11,7 @@ such window where the key-points and both hovering beater heads stay in view and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -136,6 +136,9 @@ class Advice:
     bars' colours only) ..."""
     by_colours: bool = False
     """... seen whole by its bars' colours, too far or turned for the key-frames (not "partly seen")."""
+    also: Advice | None = None
+    """A second move said in the same sentence ("... to my right and nine centimetres closer to me"): while
+    two axes are both outside the region, one instruction fixes both."""
 
     @property
     def unit(self) -> str:
@@ -151,7 +154,16 @@ class Advice:
         return "yaw" if self.kind in TURNS else ""
 
     def motion(self) -> tuple[float, float, float]:
-        """What following it exactly does to the instrument centre in the torso frame: (dx m, dy m, dyaw rad)."""
+        """What following it exactly does to the instrument centre in the torso frame: (dx m, dy m, dyaw rad),
+        the second move's included."""
+        own = self.own_motion()
+        if self.also is None:
+            return own
+        other = self.also.own_motion()
+        return (own[0] + other[0], own[1] + other[1], own[2] + other[2])
+
+    def own_motion(self) -> tuple[float, float, float]:
+        """`motion` without the second move."""
         cm = self.amount / 100.0
         return {
             AdviceKind.CLOSER: (-cm, 0.0, 0.0),
@@ -167,7 +179,8 @@ class Advice:
         if not self.unit:
             return self.kind.value
         unit = "cm" if self.unit == "cm" else "°"
-        return f"{self.kind.value} {self.amount:g} {unit}".replace(" °", "°")
+        own = f"{self.kind.value} {self.amount:g} {unit}".replace(" °", "°")
+        return own if self.also is None else f"{own} + {self.also.describe()}"
 
 
 @dataclass(frozen=True)
@@ -189,6 +202,9 @@ class AdviceConfig:
     """Turns are asked for in steps of this many degrees ("a little")..."""
     coarse_step_cm: float = 5.0
     """... moves in whole centimetres up to 10 cm, in steps of this beyond."""
+    combine: bool = True
+    """While another axis is outside the region too, say its move in the same sentence (`Advice.also`): a
+    visitor's first put-down is off on two or three axes, one at a time took five to eleven instructions."""
 
 
 DEFAULT_ADVICE = AdviceConfig()
@@ -212,7 +228,8 @@ class Advisor:
 
     Rules (tested with hypothesis in tests/test_placement_advice.py):
     - one axis at a time, in `order`; the axis being fixed stays the one asked about until it is inside the
-      inner tolerance, so the person is not sent back and forth between two instructions;
+      inner tolerance, so the person is not sent back and forth between two instructions; while another axis
+      is outside the region too, its move is said in the same sentence (`combine`);
     - the amount is the error on that axis, rounded to what people can do, never more than twice the error
       (following any advice exactly never leads away from the middle of the region);
     - "good" needs every axis inside the inner tolerance; once good, anywhere in the region stays good.
@@ -269,7 +286,12 @@ class Advisor:
                 self.good = True
                 return Advice(AdviceKind.GOOD)
             self.axis = pending[0]
-        return self._instruction(self.axis, err[self.axis], rough, by_colours and rough)
+        advice = self._instruction(self.axis, err[self.axis], rough, by_colours and rough)
+        partly = rough and not by_colours  # a pose half out of view is too rough to ask two things of
+        second = [a for a in self.config.order if a != self.axis and abs(err[a]) > self._outer(a)]
+        if self.config.combine and second and not partly:
+            return replace(advice, also=self._instruction(second[0], err[second[0]], rough, by_colours and rough))
+        return advice
 
     def _instruction(self, axis: str, error: float, rough: bool, by_colours: bool) -> Advice:
         c = self.config

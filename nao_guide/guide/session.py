@@ -238,6 +238,7 @@ class Guide:
         restarts = 0
         good_looks = 0
         table_looks = 0
+        unseen, seen_once = 0, False
         self._look_toward(HOME)
         next_look = self._now()
         while True:
@@ -255,6 +256,10 @@ class Guide:
             advice = self.advisor.advise(pose, rough, by_colours=det.reason is Reason.ROUGH)
             self._eyes("searching" if pose is None else "good" if advice.kind is AdviceKind.GOOD else "seen")
             self._emit(self._preview(frame, det, pose, advice))
+            unseen = 0 if pose is not None else unseen + 1
+            seen_once = seen_once or pose is not None
+            if seen_once and 0 < unseen < len(self.gaze.search):
+                continue  # moved out of this view: look round once before asking for it again
             if advice.kind in (AdviceKind.TABLE_HIGH, AdviceKind.TABLE_LOW):
                 table_looks += 1  # seen so on a few looks in a row: nothing the visitor can slide fixes it
                 if table_looks >= cfg.good_looks:

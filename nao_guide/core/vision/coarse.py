@@ -336,5 +336,28 @@ def find_bars(bgr: np.ndarray, calibration: Calibration, instrument: Instrument,
     return CoarseSighting(pose, tuple(bars), len({colour_of[b] for b in bars}))
 
 
-__all__ = ["DEFAULT_COARSE", "BarColour", "Blob", "CoarseConfig", "CoarseSighting", "dominant_hue", "find_bars",
-           "find_blobs", "hue_distance", "learn_bar_colours"]
+def bars_in_colour(bgr: np.ndarray, calibration: Calibration, instrument: Instrument,
+                   colours: Sequence[BarColour], T_camera_instrument: np.ndarray,
+                   config: CoarseConfig = DEFAULT_COARSE) -> tuple[int, int]:
+    """(bars a blob of their colour and size lies on where the pose puts them, bars the pose puts in the
+    image): a check of a pose found otherwise. A pose shifted by seven bars, which the two octaves' look-alike
+    bars can give the key-frames, puts five bars where no bar is."""
+    T = T_camera_instrument
+    H = calibration.K @ np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]])
+    H = H / H[2, 2]
+    xy = np.array([[bar.x, 0.0] for bar in instrument.bars])
+    centres = plane.apply_homography(H, xy)
+    w, h = calibration.size
+    inside = int(np.sum((centres[:, 0] >= 0) & (centres[:, 0] < w) & (centres[:, 1] >= 0) & (centres[:, 1] < h)))
+    blobs = find_blobs(bgr, colours, config)
+    if not blobs:
+        return 0, inside
+    colour_of = {bar: k for k, c in enumerate(colours) for bar in c.bars}
+    arrays = _Blobs(calibration.undistort(np.array([b.centre for b in blobs])), np.array([b.area for b in blobs]),
+                    np.array([[colour_of.get(bar.index) == b.colour for bar in instrument.bars] for b in blobs]),
+                    xy, np.array(plane.bar_polygons(instrument)))
+    return len(_assigned(_distances(H[None], arrays, config)[0])), inside
+
+
+__all__ = ["DEFAULT_COARSE", "BarColour", "Blob", "CoarseConfig", "CoarseSighting", "bars_in_colour", "dominant_hue",
+           "find_bars", "find_blobs", "hue_distance", "learn_bar_colours"]

@@ -33,7 +33,7 @@ import numpy as np
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.vision import plane
 from nao_guide.core.vision.calibration import Calibration
-from nao_guide.core.vision.coarse import BarColour, find_bars, learn_bar_colours
+from nao_guide.core.vision.coarse import BarColour, bars_in_colour, find_bars, learn_bar_colours
 from nao_guide.core.vision.detection import (
     CameraFrame,
     Detection,
@@ -58,6 +58,9 @@ from nao_guide.core.vision.preprocess import appearance, exposure, prepare, to_g
 from nao_guide.core.vision.reference import Reference, make_views, prepare_references
 from nao_guide.core.vision.search import Candidate, best_candidate, most_matches, pools_of
 
+COLOUR_AGREEMENT = 0.6
+"""Share of the bars that must show their colour where a pose from synthesised views puts them (a pose
+shifted by an octave, seven bars, has at most the other five on bars of their colour)."""
 PARTIAL_MIN_INLIERS = 6
 """Fewest inliers a rough "partly out of view" pose is believed from."""
 
@@ -148,19 +151,36 @@ class InstrumentDetector:
         det = self._conclude(frame, feats, self._search(frame, feats), t0)
         if det.found or not (cfg.wide_search and cfg.pose == "inliers"):
             return self._rough(frame, det, t0)
-        wide = self._conclude(frame, feats, self._wide_search(frame, feats), t0, cfg.wide_min_inliers)
+        wide = self._in_colour(frame, self._conclude(frame, feats, self._wide_search(frame, feats), t0,
+                                                     cfg.wide_min_inliers), t0)
         if wide.found or (wide.reason is Reason.OUT_OF_VIEW and det.reason is not Reason.OUT_OF_VIEW):
             return self._rough(frame, wide, t0)
         return self._rough(frame, replace(det, elapsed_s=wide.elapsed_s), t0)
+
+    def _bar_colours(self) -> list[BarColour]:
+        if self._colours is None:
+            self._colours = learn_bar_colours([(r.bgr, r.corners, r.calibration) for r in self.references
+                                               if r.bgr is not None and r.corners is not None], self.instrument)
+        return self._colours
+
+    def _in_colour(self, frame: CameraFrame, det: Detection, t0: float) -> Detection:
+        """A pose from the synthesised views, refused unless most bars it puts in the image show their colour
+        there: far off, the two octaves' look-alike bars can agree on a pose shifted by seven bars."""
+        if not det.found or det.T_camera_instrument is None or not self.config.coarse:
+            return det
+        seen, inside = bars_in_colour(frame.bgr, self.calibration, self.instrument, self._bar_colours(),
+                                      det.T_camera_instrument)
+        if seen >= COLOUR_AGREEMENT * max(inside, len(self.instrument.bars)):
+            return det
+        return not_found(frame, Reason.IMPLAUSIBLE, f"not sure it is the instrument: only {seen} of its "
+                         f"{len(self.instrument.bars)} bars show their colour where the match puts them", t0,
+                         det.quality)
 
     def _rough(self, frame: CameraFrame, det: Detection, t0: float) -> Detection:
         """`det`, or where it found nothing to guide by, the bars found by their colours (coarse.py)."""
         if det.found or det.estimate is not None or not self.config.coarse:
             return det
-        if self._colours is None:
-            self._colours = learn_bar_colours([(r.bgr, r.corners, r.calibration) for r in self.references
-                                               if r.bgr is not None and r.corners is not None], self.instrument)
-        sighting = find_bars(frame.bgr, self.calibration, self.instrument, self._colours)
+        sighting = find_bars(frame.bgr, self.calibration, self.instrument, self._bar_colours())
         if sighting is None:
             return replace(det, elapsed_s=time.perf_counter() - t0)
         T_torso = frame.T_torso_camera @ sighting.pose.T_camera_instrument

@@ -237,8 +237,25 @@ class SimVisitor:
         self._start_move(goal, self._uniform(c.bring_seconds))
 
     def _follow(self, advice: Advice | None) -> None:
+        """Move the instrument as `advice` says, each of its moves with the visitor's own errors, in one go."""
         if advice is None:
             return
+        now = self.sim.time
+        pose = self._current(now)
+        x, y, yaw = float(pose[0, 3]), float(pose[1, 3]), planar_yaw(pose)
+        size = 0.0
+        part: Advice | None = advice
+        while part is not None:
+            x, y, yaw, part_size = self._followed(part, x, y, yaw)
+            size += part_size
+            part = part.also
+        base, per = self.config.move_seconds
+        seconds = (base + per * size) * (1.0 + self.config.move_jitter * float(self.rng.uniform(-1, 1)))
+        self._start_move(instrument_pose(x, y, self._z, yaw), seconds)
+
+    def _followed(self, advice: Advice, x: float, y: float, yaw: float) -> tuple[float, float, float, float]:
+        """Where one move (not its `also`) takes the instrument from (x, y, yaw), as this visitor does it, and
+        how big a move it is (centimetres, or a third of the degrees)."""
         c = self.config
         rng = self.rng
         factor = 1.0 + c.amount_noise * float(rng.standard_normal())
@@ -249,11 +266,7 @@ class SimVisitor:
             limit = 4.0 if advice.kind in MOVES else 10.0
             factor = 1.0 + min(float(rng.uniform(0.3, 0.6)), limit / max(advice.amount, 1e-6))
         factor = max(-2.0, min(2.0, factor))
-        dx, dy, dyaw = advice.motion()
-        now = self.sim.time
-        pose = self._current(now)
-        x, y = float(pose[0, 3]), float(pose[1, 3])
-        yaw = planar_yaw(pose)
+        dx, dy, dyaw = advice.own_motion()
         if advice.kind in MOVES:
             drift = math.radians(c.drift_deg) * float(rng.standard_normal())
             cos, sin = math.cos(drift), math.sin(drift)
@@ -262,13 +275,9 @@ class SimVisitor:
             x += cos * mx - sin * my + noise * float(rng.standard_normal())
             y += sin * mx + cos * my + noise * float(rng.standard_normal())
             yaw += math.radians(c.turn_while_moving_deg) * float(rng.standard_normal())
-            size = abs(advice.amount)
-        else:
-            yaw += factor * dyaw + math.radians(c.turn_noise_deg) * float(rng.standard_normal())
-            size = abs(advice.amount) / 3.0
-        base, per = c.move_seconds
-        seconds = (base + per * size) * (1.0 + c.move_jitter * float(rng.uniform(-1, 1)))
-        self._start_move(instrument_pose(x, y, self._z, yaw), seconds)
+            return x, y, yaw, abs(advice.amount)
+        yaw += factor * dyaw + math.radians(c.turn_noise_deg) * float(rng.standard_normal())
+        return x, y, yaw, abs(advice.amount) / 3.0
 
     def _hand_over(self, side: Side, start: float, retry: bool) -> None:
         if any(a.what.startswith(f"hands over the {side.value}") for a in self._actions):
