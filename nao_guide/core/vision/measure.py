@@ -37,8 +37,12 @@ GAP_FILTER = 0.006
 """Width (m) of the black-hat filter that finds the dark gaps between bars (wider than any gap)."""
 MIN_GAP_CONTRAST = 12.0
 """A gap is this much darker (grey levels, L of Lab) than the bars either side of it."""
-PITCH_SPREAD = 0.1
-"""Gaps farther from the median pitch than this share of it are not taken as gaps between two bars."""
+PITCH_SPREAD = 0.12
+"""Gaps farther from the median pitch than this share of it are not taken as gaps between two bars. At 0.1
+the children's metallophone under the north lamp (tests/test_instruments_play.py) measured 5 bars of its 8
+on one machine: a faint gap, its darkest column beside a pin's shadow, came 13 px (of a 120 px pitch) from
+where the others put it, and the run of gaps stopped there (the renderer's pixels differ a little from one
+processor to another)."""
 END_CONTRAST = 25.0
 """A bar's end: where its colour (a and b of Lab: shadows change mostly L) leaves the bar's own by this much ..."""
 END_RUN = 0.004
