@@ -22,6 +22,7 @@ a quality figure, or a reason why the instrument was not found that says what to
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -31,6 +32,7 @@ import cv2
 import numpy as np
 
 from nao_guide.core.instrument import Instrument, load_instrument
+from nao_guide.core.placement import ACCEPTED, RegionMargin
 from nao_guide.core.vision import plane
 from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.coarse import BarColour, bars_in_colour, find_bars, learn_bar_colours
@@ -58,9 +60,13 @@ from nao_guide.core.vision.preprocess import appearance, exposure, prepare, to_g
 from nao_guide.core.vision.reference import Reference, make_views, prepare_references
 from nao_guide.core.vision.search import Candidate, best_candidate, most_matches, pools_of
 
+COLOUR_CHECK_BEYOND = RegionMargin(0.02, math.radians(10.0))
+"""Poses farther than this outside the accepted region are checked by the bars' colours ..."""
 COLOUR_AGREEMENT = 0.6
-"""Share of the bars that must show their colour where a pose from synthesised views puts them (a pose
+"""Share of the bars that must show their colour where a pose found away from the robot puts them (a pose
 shifted by an octave, seven bars, has at most the other five on bars of their colour)."""
+UNSEEABLE = (Reason.TOO_DARK, Reason.TOO_BRIGHT, Reason.WRONG_SIZE)
+"""Frames no detector can use: the colours are not looked for either."""
 PARTIAL_MIN_INLIERS = 6
 """Fewest inliers a rough "partly out of view" pose is believed from."""
 
@@ -129,8 +135,13 @@ class InstrumentDetector:
 
     def detect(self, frame: CameraFrame, first_look: bool = True) -> Detection:
         """Where the instrument is in this frame; `first_look=False` searches the full-size picture at once (for
-        a pose that rests on as many points as the frame has, as the key-frame learner needs)."""
+        a pose that rests on as many points as the frame has, as the key-frame learner needs). A pose found
+        away from where the robot plays must show the bars' colours; where the key-frames find nothing, the
+        colours give a rough estimate."""
         t0 = time.perf_counter()
+        return self._rough(frame, self._in_colour(frame, self._by_keyframes(frame, first_look, t0), t0), t0)
+
+    def _by_keyframes(self, frame: CameraFrame, first_look: bool, t0: float) -> Detection:
         cfg = self.config
         image, refused = self.prepared(frame)
         if image is None:
@@ -150,12 +161,11 @@ class InstrumentDetector:
                              "is the lens covered or the instrument missing?", t0)
         det = self._conclude(frame, feats, self._search(frame, feats), t0)
         if det.found or not (cfg.wide_search and cfg.pose == "inliers"):
-            return self._rough(frame, det, t0)
-        wide = self._in_colour(frame, self._conclude(frame, feats, self._wide_search(frame, feats), t0,
-                                                     cfg.wide_min_inliers), t0)
+            return det
+        wide = self._conclude(frame, feats, self._wide_search(frame, feats), t0, cfg.wide_min_inliers)
         if wide.found or (wide.reason is Reason.OUT_OF_VIEW and det.reason is not Reason.OUT_OF_VIEW):
-            return self._rough(frame, wide, t0)
-        return self._rough(frame, replace(det, elapsed_s=wide.elapsed_s), t0)
+            return wide
+        return replace(det, elapsed_s=wide.elapsed_s)
 
     def _bar_colours(self) -> list[BarColour]:
         if self._colours is None:
@@ -164,9 +174,12 @@ class InstrumentDetector:
         return self._colours
 
     def _in_colour(self, frame: CameraFrame, det: Detection, t0: float) -> Detection:
-        """A pose from the synthesised views, refused unless most bars it puts in the image show their colour
-        there: far off, the two octaves' look-alike bars can agree on a pose shifted by seven bars."""
-        if not det.found or det.T_camera_instrument is None or not self.config.coarse:
+        """A pose away from where the robot plays, refused unless most bars show their colour where it puts
+        them: far off, the two octaves' look-alike bars can agree on a pose shifted by seven bars (bench search,
+        seed 0: one of 200 first put-downs, 15 inliers, 166 mm off). Where the robot plays the key-frames match
+        well and are not checked (it costs 30-50 ms)."""
+        if not det.found or det.T_camera_instrument is None or det.T_torso_instrument is None \
+                or not self.config.coarse or ACCEPTED.near(det.T_torso_instrument, COLOUR_CHECK_BEYOND):
             return det
         seen, inside = bars_in_colour(frame.bgr, self.calibration, self.instrument, self._bar_colours(),
                                       det.T_camera_instrument)
@@ -178,7 +191,7 @@ class InstrumentDetector:
 
     def _rough(self, frame: CameraFrame, det: Detection, t0: float) -> Detection:
         """`det`, or where it found nothing to guide by, the bars found by their colours (coarse.py)."""
-        if det.found or det.estimate is not None or not self.config.coarse:
+        if det.found or det.estimate is not None or not self.config.coarse or det.reason in UNSEEABLE:
             return det
         sighting = find_bars(frame.bgr, self.calibration, self.instrument, self._bar_colours())
         if sighting is None:
