@@ -239,6 +239,7 @@ class Guide:
         good_looks = 0
         table_looks = 0
         unseen, seen_once = 0, False
+        self._head = None  # wherever the aim check or a song left it
         self._look_toward(HOME)
         next_look = self._now()
         while True:
