@@ -7,6 +7,7 @@ import io
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 
 from nao_guide.assembly import Knowledge
@@ -131,3 +132,46 @@ def test_a_beater_held_far_off_is_asked_for_again_and_then_the_aim_is_good(table
     assert keys[-1] == "aim_ok"
     assert not any(k.endswith(".right") and k != "beater_request.right" for k in keys)
     robot.close()
+
+
+@pytest.mark.parametrize(("x", "y", "yaw_deg"), [(0.30, 0.11, 20.0), (0.29, -0.11, -22.0), (0.35, 0.0, 8.0)])
+def test_the_guide_finds_an_instrument_put_down_to_a_side_or_far_away_moving_only_its_head(
+        x: float, y: float, yaw_deg: float) -> None:
+    """A visitor's first put-down (off to the left, to the right, far): the guide looks from its search
+    postures until it sees the instrument, within 10 mm of the truth in the true camera's frame; the arms
+    stay still."""
+    from nao_guide.core.frames import instrument_pose
+    from nao_guide.core.nao_model import SIDES, arm_joint_names
+    from nao_guide.guide import GuideStopped
+    from nao_guide.robot.sim.self_calibration import robot_calibration
+
+    scenario = default_scenario("lab")
+    sim = Simulation(scenario)
+    robot = SimRobot(sim)
+    z = float(sim.instrument_on_table()[2, 3])
+    sim.place_instrument(instrument_pose(x, y, z, math.radians(yaw_deg)))
+    detector = InstrumentDetector.from_set(load_keyframe_set(DEFAULT_SET), robot_calibration(scenario))
+    guide = Guide(robot, detector)
+    arms = tuple(n for side in SIDES for n in arm_joint_names(side))
+    before = robot.commanded_positions(arms)
+    errors_mm: list[float] = []
+    detect = detector.detect
+
+    def looking(frame: Any, first_look: bool = True) -> Any:
+        det = detect(frame, first_look)
+        pose = det.T_torso_instrument if det.found else det.estimate
+        if pose is not None:
+            seen_in_camera = np.linalg.solve(frame.T_torso_camera, pose)
+            truth = np.linalg.solve(sim.true_camera_pose(), sim.true_instrument_pose())
+            errors_mm.append(1000 * float(np.linalg.norm(seen_in_camera[:3, 3] - truth[:3, 3])))
+            guide.request_stop()
+        return det
+
+    detector.detect = looking  # type: ignore[method-assign]
+    try:
+        with pytest.raises(GuideStopped):
+            guide.place()
+    finally:
+        robot.close()
+    assert errors_mm and errors_mm[0] <= 10.0
+    assert np.array_equal(robot.commanded_positions(arms), before)
