@@ -59,7 +59,11 @@ class CoarseConfig:
     area_range: tuple[float, float] = (0.3, 1.8)
     """A blob's area against its bar's projected top face."""
     hypotheses: int = 600
-    """Pairs of blobs tried as pairs of bars (RANSAC)."""
+    """Pairs of blobs tried as pairs of bars (RANSAC) ..."""
+    max_blobs: int = 36
+    """... among the largest this many blobs: in a grainy frame hundreds of specks pass the colour test, and
+    600 pairs drawn among them seldom hit two bars (bench search, a drop-off under the south lamp: 488 blobs,
+    every look failed)."""
     inlier_px: float = 4.0
     """The pose is refined on the blobs' centres and ends within this many pixels of it ..."""
     max_rms_px: float = 3.0
@@ -303,7 +307,7 @@ def _distances(homographies: np.ndarray, blobs: _Blobs, config: CoarseConfig) ->
 def find_bars(bgr: np.ndarray, calibration: Calibration, instrument: Instrument, colours: Sequence[BarColour],
               config: CoarseConfig = DEFAULT_COARSE) -> CoarseSighting | None:
     """The instrument's pose in the camera from its bars' colours, or None when too few bars are seen."""
-    blobs = find_blobs(bgr, colours, config)
+    blobs = sorted(find_blobs(bgr, colours, config), key=lambda b: -b.area)[:config.max_blobs]
     colour_of = {bar: k for k, c in enumerate(colours) for bar in c.bars}
     candidates = [(j, bar) for j, blob in enumerate(blobs) for bar in colours[blob.colour].bars]
     if len(blobs) < config.min_bars or len(candidates) < 2:
