@@ -54,6 +54,9 @@ class FakeSim:
     touched: bool = False
     beaters: dict[Side, Grip] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:  # the table stands at the scenario's height, as the simulation's does
+        self.pose[2, 3] = ACCEPTED.nominal_height + self.scenario.instrument.height
+
     def instrument_on_table(self) -> np.ndarray:
         return self.pose.copy()
 

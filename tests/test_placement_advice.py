@@ -62,6 +62,16 @@ def test_a_second_move_is_said_only_while_its_axis_is_outside_the_region(x: floa
         assert all(error[a] <= region[a] for a in error if a != advice.axis)
 
 
+def test_the_table_is_judged_only_near_the_region() -> None:
+    """Far off, the height estimate is centimetres out (the camera's mount and head errors grow with the
+    distance): a high-looking pose there is guided closer; near the region the table is said to be too high."""
+    high = ACCEPTED.nominal_height + ACCEPTED.height_tolerance + 0.005
+    far = instrument_pose(0.32, 0.0, high, 0.0)
+    assert Advisor().advise(far).kind is AdviceKind.CLOSER
+    near = instrument_pose(ACCEPTED.nominal_x, 0.0, high, 0.0)
+    assert Advisor().advise(near).kind is AdviceKind.TABLE_HIGH
+
+
 @given(xs, ys, yaws)
 @settings(max_examples=150, deadline=None)
 def test_following_the_advice_over_and_over_reaches_good(x: float, y: float, yaw: float) -> None:
@@ -139,7 +149,8 @@ def test_one_axis_at_a_time_without_flip_flopping() -> None:
 @settings(max_examples=60, deadline=None)
 def test_a_table_of_the_wrong_height_is_said_so_wherever_it_stands(off: float, high: bool, x: float,
                                                                    y: float) -> None:
-    """No slide or turn fixes bars too high or too low for the arms: that is the advice, never "good"."""
+    """No slide or turn fixes bars too high or too low for the arms: near the region (within 5 cm, where the
+    height is judged) that is the advice, never "good"."""
     z = ACCEPTED.nominal_height + (off if high else -off)
     advice = Advisor().advise(instrument_pose(x, y, z, 0.0))
     assert advice.kind is (AdviceKind.TABLE_HIGH if high else AdviceKind.TABLE_LOW)

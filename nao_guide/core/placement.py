@@ -33,6 +33,10 @@ class RegionMargin:
 
 
 NEAR_MARGIN = RegionMargin()
+TABLE_JUDGED_WITHIN = RegionMargin(0.05, math.radians(15.0))
+"""The table's height is judged only from a pose this near the region: seen from farther (a visitor's first
+put-down, 26-36 cm away) the camera's unknown mount and head errors tilt the estimate by centimetres (demo
+visit 39, seed 0: "the table is 2 cm too high" at the first look)."""
 EXACT = RegionMargin(0.0, 0.0)
 """The region itself."""
 
@@ -264,7 +268,10 @@ class Advisor:
             self.axis = None
             return Advice(AdviceKind.NOT_SEEN)
         height = float(T_torso_instrument[2, 3]) - self.region.nominal_height
-        if not rough and abs(height) > self.region.height_tolerance:  # sliding it will not help
+        level = T_torso_instrument.copy()
+        level[2, 3] = self.region.nominal_height  # how near it stands on the table, whatever its height
+        judged = not rough and self.region.near(level, TABLE_JUDGED_WITHIN)
+        if judged and abs(height) > self.region.height_tolerance:  # sliding it will not help
             self.good = False
             self.axis = None
             return Advice(AdviceKind.TABLE_HIGH if height > 0 else AdviceKind.TABLE_LOW,
