@@ -10,17 +10,16 @@ from typing import Literal
 
 import numpy as np
 
-from nao_guide.core.gaze import DEFAULT_GAZE, HOME, GazeConfig, HeadPosture, clamp_posture, next_search, posture_for
+from nao_guide.core.gaze import DEFAULT_GAZE, HOME, GazeConfig
 from nao_guide.core.kinematics import ReachTable
 from nao_guide.core.music.song import Song
-from nao_guide.core.nao_model import HEAD_JOINTS, SIDES, Side
+from nao_guide.core.nao_model import SIDES, Side
 from nao_guide.core.placement import ACCEPTED, AcceptedRegion, Advice, AdviceKind, Advisor
 from nao_guide.core.player import Unplayable
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.beater import HeadSighting
 from nao_guide.core.vision.detector import Detection, InstrumentDetector, Reason
 from nao_guide.guide.events import (
-    EyesChanged,
     Finished,
     GuideEvent,
     GuideResult,
@@ -34,11 +33,12 @@ from nao_guide.guide.events import (
     Stage,
     StageChanged,
 )
+from nao_guide.guide.looking import Looking
 from nao_guide.guide.pacing import DEFAULT_GUIDE, GuideConfig, Pacing
 from nao_guide.guide.preview import head_marks, placement_preview, target_px
 from nao_guide.performer import Ear, PerformanceReport, PerformanceStopped, Performer, wait_polling
 from nao_guide.prompts import render
-from nao_guide.robot.base import CameraImage, EyeState, Robot
+from nao_guide.robot.base import CameraImage, Robot
 from nao_guide.speech import Speaker
 
 GripAsk = Literal["beater_request", "regrip", "beater_not_seen"]
@@ -70,10 +70,7 @@ class Guide:
         self.performer = Performer(robot, detector, table=table, progress=self._emit, ear=ear,
                                    servo_enabled=servo_enabled, region=region, on_heads=self._on_heads,
                                    speak=self._performer_said, lang=lang)
-        self.gaze = gaze
-        self._eye_state: EyeState | None = None
-        self._head: HeadPosture | None = None
-        """Where the guide last pointed the head (None: not yet, wherever it is)."""
+        self.looking = Looking(robot, self._emit, self._wait_until, self._check_stop, gaze)
         self.stage = Stage.CONNECT
         self.result = GuideResult()
         self._continue = threading.Event()
@@ -124,15 +121,8 @@ class Guide:
         else:  # no speaker: the robot's own say() on this thread (the simulation records it)
             self.robot.say(text)
 
-    def _eyes(self, state: EyeState) -> None:
-        """Show `state` on the eye LEDs (and tell the UI), when it changes."""
-        if state != self._eye_state:
-            self._eye_state = state
-            self.robot.set_eyes(state)
-            self._emit(EyesChanged(self._now(), state))
-
     def _problem(self, message: str) -> None:
-        self._eyes("problem")
+        self.looking.eyes("problem")
         self._emit(Problem(self._now(), message))
 
     def _performer_said(self, text: str) -> None:
@@ -229,7 +219,7 @@ class Guide:
         self._set_stage(Stage.PLACEMENT)
         cfg = self.config
         self.advisor.reset()
-        self._eyes("searching")
+        self.looking.eyes("searching")
         start = self._now()
         pacing = Pacing()  # the request counts as "not seen" said: time to bring it before being reminded
         pacing.said(Advice(AdviceKind.NOT_SEEN), None, start, self.advisor,
@@ -239,8 +229,8 @@ class Guide:
         good_looks = 0
         table_looks = 0
         unseen, seen_once = 0, False
-        self._head = None  # wherever the aim check or a song left it
-        self._look_toward(HOME)
+        self.looking.head = None  # wherever the aim check or a song left it
+        self.looking.toward(HOME)
         next_look = self._now()
         while True:
             self._wait_until(next_look)
@@ -252,14 +242,13 @@ class Guide:
             det = self.detector.detect(frame)
             pose = det.T_torso_instrument if det.found else det.estimate
             rough = not det.found and pose is not None
-            self._look_toward(next_search(self._head) if pose is None
-                              else posture_for(pose, self.detector.instrument.corners, self.gaze))
+            self.looking.after(pose, self.detector.instrument.corners)
             advice = self.advisor.advise(pose, rough, by_colours=det.reason is Reason.ROUGH)
-            self._eyes("searching" if pose is None else "good" if advice.kind is AdviceKind.GOOD else "seen")
+            self.looking.eyes("searching" if pose is None else "good" if advice.kind is AdviceKind.GOOD else "seen")
             self._emit(self._preview(frame, det, pose, advice))
             unseen = 0 if pose is not None else unseen + 1
             seen_once = seen_once or pose is not None
-            if seen_once and 0 < unseen < len(self.gaze.search):
+            if seen_once and 0 < unseen < len(self.looking.gaze.search):
                 continue  # moved out of this view: look round once before asking for it again
             if advice.kind in (AdviceKind.TABLE_HIGH, AdviceKind.TABLE_LOW):
                 table_looks += 1  # seen so on a few looks in a row: nothing the visitor can slide fixes it
@@ -277,11 +266,11 @@ class Guide:
                 if good_looks >= cfg.good_looks:
                     self.result.placed = True
                     self.result.placement_seconds = good_at - start
-                    self._look_toward(HOME)
+                    self.looking.toward(HOME)
                     self._emit(Placed(now, good_at - start))
                     if not self._ask_and_wait("press_head", "press_head_again"):
                         return self._give_up_placement("no touch on my head", "give_up_touch")
-                    self._eyes("neutral")
+                    self.looking.eyes("neutral")
                     return True
                 continue
             good_looks = 0
@@ -301,21 +290,11 @@ class Guide:
             self.result.advice_given += 1
             pacing.said(advice, pose, now, self.advisor, self._speech_seconds(words))
 
-    def _look_toward(self, posture: HeadPosture) -> None:
-        """Turn the head to `posture` (searching, or keeping the instrument in view); only the head moves, and
-        a stop request is answered while it does."""
-        if posture != self._head:
-            self._check_stop()
-            self._head = posture
-            end = self.robot.start_trajectory(HEAD_JOINTS, np.array([self.gaze.move_seconds]),
-                                              np.array([clamp_posture(posture)]))
-            self._wait_until(end)
-
     def _speech_seconds(self, text: str) -> float:
         return len(text.split()) / self.config.words_per_second
 
     def _give_up_placement(self, why: str, words: str = "give_up") -> bool:
-        self._look_toward(HOME)
+        self.looking.toward(HOME)
         self.say(words)
         self.result.reason = why
         self._problem(why)
