@@ -245,6 +245,14 @@ class _Blobs:
     """The bars' top faces on the plane (bars, 4, 2)."""
 
 
+def _arrays(blobs: Sequence[Blob], centres_ideal: np.ndarray, colour_of: dict[int, int],
+            instrument: Instrument) -> _Blobs:
+    """The blobs (their centroids in ideal pixels) and the bars as arrays."""
+    return _Blobs(centres_ideal, np.array([b.area for b in blobs]),
+                  np.array([[colour_of.get(bar.index) == b.colour for bar in instrument.bars] for b in blobs]),
+                  np.array([[bar.x, 0.0] for bar in instrument.bars]), np.array(plane.bar_polygons(instrument)))
+
+
 def _pairs(candidates: Sequence[tuple[int, int]], count: int) -> list[tuple[int, int, int, int]]:
     """Up to `count` distinct pairs of (blob, bar) candidates, two blobs for two bars: all of them when there
     are few, else a seeded random draw (the same frame always gives the same answer)."""
@@ -313,9 +321,7 @@ def find_bars(bgr: np.ndarray, calibration: Calibration, instrument: Instrument,
     if len(blobs) < config.min_bars or len(candidates) < 2:
         return None
     ideal = [calibration.undistort(_blob_points(b)) for b in blobs]
-    arrays = _Blobs(np.array([p[0] for p in ideal]), np.array([b.area for b in blobs]),
-                    np.array([[colour_of.get(bar.index) == b.colour for bar in instrument.bars] for b in blobs]),
-                    np.array([[bar.x, 0.0] for bar in instrument.bars]), np.array(plane.bar_polygons(instrument)))
+    arrays = _arrays(blobs, np.array([p[0] for p in ideal]), colour_of, instrument)
     pairs = _pairs(candidates, config.hypotheses)
     if not len(pairs):
         return None
@@ -357,9 +363,7 @@ def bars_in_colour(bgr: np.ndarray, calibration: Calibration, instrument: Instru
     if not blobs:
         return 0, inside
     colour_of = {bar: k for k, c in enumerate(colours) for bar in c.bars}
-    arrays = _Blobs(calibration.undistort(np.array([b.centre for b in blobs])), np.array([b.area for b in blobs]),
-                    np.array([[colour_of.get(bar.index) == b.colour for bar in instrument.bars] for b in blobs]),
-                    xy, np.array(plane.bar_polygons(instrument)))
+    arrays = _arrays(blobs, calibration.undistort(np.array([b.centre for b in blobs])), colour_of, instrument)
     return len(_assigned(_distances(H[None], arrays, config)[0])), inside
 
 
