@@ -8,6 +8,7 @@ what the guide says. The whole-simulation session is in tests/test_guide_sim.py.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -44,6 +45,9 @@ from nao_guide.robot.sim.scenario import Grip, default_scenario, with_overrides
 from nao_guide.robot.sim.visitor import STUBBORN, SimVisitor, VisitorConfig
 
 
+_ALARM_ORDER = itertools.count()
+
+
 @dataclass
 class FakeSim:
     """The bits of robot/sim/world.Simulation the visitor uses."""
@@ -53,6 +57,18 @@ class FakeSim:
     pose: np.ndarray = field(default_factory=lambda: instrument_pose(0.25, 2.5, ACCEPTED.nominal_height, 0.0))
     touched: bool = False
     beaters: dict[Side, Grip] = field(default_factory=dict)
+    alarms: list[tuple[float, int, Any]] = field(default_factory=list)
+
+    def at(self, t: float, call: Any) -> None:
+        """The world's alarm clock (the visitor's hands move the instrument by it)."""
+        heapq.heappush(self.alarms, (t, next(_ALARM_ORDER), call))
+
+    def advance_to(self, t: float) -> None:
+        while self.alarms and self.alarms[0][0] <= t:
+            due, _, call = heapq.heappop(self.alarms)
+            self.time = max(self.time, due)
+            call()
+        self.time = max(self.time, t)
 
     def __post_init__(self) -> None:  # the table stands at the scenario's height, as the simulation's does
         self.pose[2, 3] = ACCEPTED.nominal_height + self.scenario.instrument.height
@@ -86,10 +102,10 @@ class FakeRobot:
         return self.sim.time
 
     def wait_until(self, t: float) -> None:
-        self.sim.time = max(self.sim.time, t)
+        self.sim.advance_to(t)
 
     def camera_image(self) -> CameraImage:
-        self.sim.time = (math.floor(self.sim.time * 30 + 1e-9) + 1) / 30
+        self.sim.advance_to((math.floor(self.sim.time * 30 + 1e-9) + 1) / 30)
         return CameraImage(np.zeros((480, 640, 3), np.uint8), self.sim.time, T_torso_camera())
 
     def head_touched(self) -> bool:
@@ -119,7 +135,7 @@ class FakeRobot:
 
     def follow_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> None:
         self.safe_moves.append(self.sim.time)
-        self.sim.time += float(times[-1])
+        self.sim.advance_to(self.sim.time + float(times[-1]))
 
     def start_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> float:
         """Moves take their time at once here (as follow_trajectory), so the move has ended on return."""

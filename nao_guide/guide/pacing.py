@@ -23,7 +23,10 @@ class GuideConfig:
     """Longest wait between checks for a stop request."""
     still_distance: float = 0.004
     still_yaw: float = math.radians(1.5)
-    """Two looks this close: the instrument is resting (the person has finished a move)..."""
+    rest_seconds: float = 0.5
+    """Every look for this long this close to the first of them: the instrument is resting (the person has
+    finished a move; two looks alone can fall on a move's slow start, and the next instruction then comes
+    while the last is being followed)..."""
     rough_still: float = 3.0
     """A rough estimate (partly out of view) jitters: resting is judged this many times more loosely..."""
     settle_limit: float = 6.0
@@ -66,7 +69,9 @@ class Pacing:
         self.moving_since = math.nan
         self.pose_at_said: np.ndarray | None = None
         self.error_at_said = math.nan
-        self.previous_pose: np.ndarray | None = None
+        self.rest_pose: np.ndarray | None = None
+        self.rest_since = math.nan
+        """The first look of the current still spell, and when it was taken."""
         self.wrong = 0
         self.repeats = 0
 
@@ -83,9 +88,10 @@ class Pacing:
 
     def decide(self, advice: Advice, pose: np.ndarray | None, now: float, advisor: Advisor,
                cfg: GuideConfig) -> str | None:
-        previous, self.previous_pose = self.previous_pose, pose
         loose = cfg.rough_still if advice.rough else 1.0
-        resting = _close(pose, previous, cfg, loose)
+        if math.isnan(self.rest_since) or not _close(pose, self.rest_pose, cfg, loose):
+            self.rest_pose, self.rest_since = pose, now
+        resting = now - self.rest_since >= cfg.rest_seconds - 1e-9
         moved = not _close(pose, self.pose_at_said, cfg, loose)
         if resting:
             self.moving_since = math.nan

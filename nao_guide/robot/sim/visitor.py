@@ -41,6 +41,10 @@ class Utterance(Protocol):
     advice: Advice | None
 
 
+HANDS_TICK = 0.02
+"""While the visitor moves the instrument, where their hands hold it is put into the world this often (s), by
+the world's own clock: the instrument moves on while the robot waits for a camera frame, as it does in a room."""
+
 OFF_THE_TABLE = (0.25, 2.5)
 """Where the instrument is before the visitor brings it (x, y in the torso frame, m): out of every view."""
 
@@ -131,6 +135,7 @@ class SimVisitor:
         self._z = float(z)
         sim.place_instrument(instrument_pose(OFF_THE_TABLE[0], OFF_THE_TABLE[1], self._z, 0.0))
         self._busy_until = 0.0
+        self._ticking = False
 
     # --- the guide's hooks ---------------------------------------------------------------------------------
     def heard(self, event: object) -> None:
@@ -180,6 +185,18 @@ class SimVisitor:
             if s >= 1.0:
                 self._move = None
 
+    def update_now(self) -> None:
+        """`update` at the world's time: what is due gets done even while the robot waits for a frame."""
+        self.update(self.sim.time)
+
+    def _tick(self) -> None:
+        """The world's alarm while the instrument is in the visitor's hands (and at each planned action)."""
+        self._ticking = False
+        self.update(self.sim.time)
+        if self._move is not None:
+            self._ticking = True
+            self.sim.at(self.sim.time + HANDS_TICK, self._tick)
+
     # --- what the person does ------------------------------------------------------------------------------
     def _uniform(self, lo_hi: tuple[float, float]) -> float:
         return float(self.rng.uniform(*lo_hi))
@@ -192,6 +209,8 @@ class SimVisitor:
     def _schedule(self, t: float, what: str, act: Callable[[], None], busy: float, moves: bool = False) -> None:
         self._actions.append(_Action(t, what, act, moves))
         self._actions.sort(key=lambda a: a.time)
+        if t > self.sim.time:
+            self.sim.at(t, self.update_now)
         self._busy_until = max(self._busy_until, t + busy)
 
     def _start_move(self, goal: np.ndarray, seconds: float) -> None:
@@ -200,6 +219,9 @@ class SimVisitor:
         self._move = _Move(now, now + max(0.2, seconds), start, goal)
         self._busy_until = max(self._busy_until, now + seconds)
         self.moves += 1
+        if not self._ticking:
+            self._ticking = True
+            self.sim.at(now + HANDS_TICK, self._tick)
 
     def _current(self, now: float) -> np.ndarray:
         """Where the person holds the instrument now (what their hands feel; not used to decide anything)."""
