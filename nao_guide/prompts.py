@@ -12,6 +12,7 @@ said by `servo_words`.
 
 from __future__ import annotations
 
+import itertools
 import string
 from collections.abc import Mapping
 
@@ -42,9 +43,12 @@ def number_words(lang: str, n: int) -> str:
     return _TENS[lang].get(n, str(n))
 
 
-def amount_words(lang: str, advice: Advice) -> str:
-    """"two centimetres", "one centimetre", "a little", "about fifteen degrees" (or the Dutch)."""
+def amount_words(lang: str, advice: Advice, unit: bool = True) -> str:
+    """"two centimetres", "one centimetre", "a little", "fifteen degrees" (or the Dutch); without the unit
+    ("ten"), for a move said after one in the same unit ("two centimetres to my left and ten closer to me")."""
     n = round(advice.amount)
+    if advice.unit == "cm" and not unit:
+        return number_words(lang, n)
     if advice.unit == "cm":
         if lang == "en":
             return f"{number_words(lang, n)} centimetre{'s' if n != 1 else ''}"
@@ -52,7 +56,7 @@ def amount_words(lang: str, advice: Advice) -> str:
     if advice.unit == "deg":
         if n <= 5:
             return "a little" if lang == "en" else "een klein beetje"
-        return f"about {number_words(lang, n)} degrees" if lang == "en" else f"ongeveer {number_words(lang, n)} graden"
+        return f"{number_words(lang, n)} degrees" if lang == "en" else f"{number_words(lang, n)} graden"
     return ""
 
 
@@ -120,19 +124,19 @@ _SHORT: dict[str, dict[str, str]] = {
     },
 }
 """Follow-ups to an instruction just given (the person knows what is meant): shorter."""
-SHORT_VARIANTS = ("more", "too_far", "wrong_way")
+SHORT_VARIANTS = ("next", "more", "too_far", "wrong_way")
 
 _PREFIX: dict[str, dict[str, str]] = {
-    "en": {"": "", "again": "Once more. ", "more": "A bit more: ", "too_far": "A little too far. Now ",
+    "en": {"": "", "next": "Now ", "again": "Once more. ", "more": "A bit more: ", "too_far": "Too far: ",
            "wrong_way": "Oops, the other way: ", "wrong_way_explicit": "That went the other way again. "},
-    "nl": {"": "", "again": "Nog een keer. ", "more": "Nog een stukje: ", "too_far": "Iets te ver. Terug: ",
+    "nl": {"": "", "next": "Nu ", "again": "Nog een keer. ", "more": "Nog een stukje: ", "too_far": "Te ver: ",
            "wrong_way": "Oeps, de andere kant op: ", "wrong_way_explicit": "Dat ging weer de andere kant op. "},
 }
 
 _FIXED: dict[str, dict[str, str]] = {
     "en": {
         "hello": "Hello! I am NAO, and I would like to play the metallophone for you.",
-        "place_request": "Please put the metallophone on the table in front of me, with the long bars on my left.",
+        "place_request": "Please put the metallophone in front of me, long bars on my left.",
         "advice.not_seen": "I can't see the metallophone. Please put it right in front of me, about twenty "
                            "centimetres from my body.",
         "advice.not_seen.again": "I still can't see the metallophone. Please put it on the table right in front "
@@ -171,7 +175,7 @@ _FIXED: dict[str, dict[str, str]] = {
     },
     "nl": {
         "hello": "Hallo! Ik ben NAO, en ik wil graag de metallofoon voor je spelen.",
-        "place_request": "Zet de metallofoon op de tafel voor me neer, met de lange staven aan mijn linkerkant.",
+        "place_request": "Zet de metallofoon voor me neer, lange staven aan mijn linkerkant.",
         "advice.not_seen": "Ik zie de metallofoon niet. Zet hem recht voor me neer, ongeveer twintig centimeter "
                            "van mijn lichaam.",
         "advice.not_seen.again": "Ik zie de metallofoon nog steeds niet. Zet hem op de tafel recht voor me, "
@@ -288,26 +292,29 @@ VARIANTS = tuple(_PREFIX["en"])
 def _advice_text(lang: str, kind: str, variant: str, advice: Advice) -> str:
     table = _EXPLICIT if variant == "wrong_way_explicit" else _SHORT if variant in SHORT_VARIANTS else _DIRECTIONS
     body = _move_words(table, lang, kind, advice)
-    if advice.also is not None:  # the second move in the same sentence, said the short way
-        verb = _MOVE_VERB[lang] if advice.kind in TURNS and advice.also.kind in MOVES else ""
-        body = (body.rstrip(".") + _AND[lang] + verb
-                + _move_words(_SHORT, lang, advice.also.kind.value, advice.also))
+    others = advice.parts()[1:]  # said with it, the short way: the moves, then the turn
+    parts = [advice, *(p for p in others if p.kind in MOVES), *(p for p in others if p.kind in TURNS)]
+    for i, (before, part) in enumerate(itertools.pairwise(parts), start=2):
+        verb = _MOVE_VERB[lang] if before.kind in TURNS and part.kind in MOVES else ""
+        joint = _AND[lang] if i == len(parts) else ", "
+        same_unit = before.kind in MOVES and part.kind in MOVES
+        body = body.rstrip(".") + joint + verb + _move_words(_SHORT, lang, part.kind.value, part, not same_unit)
     prefix = _PREFIX[lang][variant]
     if advice.rough and not advice.by_colours and variant in ("", "again"):
         prefix = _FIXED[lang]["partly_seen"] + prefix
     return prefix + body
 
 
-def _move_words(table: dict[str, dict[str, str]], lang: str, kind: str, advice: Advice) -> str:
+def _move_words(table: dict[str, dict[str, str]], lang: str, kind: str, advice: Advice, unit: bool = True) -> str:
     side = kind in SIDE_KINDS
     words = _SIDE_WORDS[lang][Side(kind)] if side else {}
-    return table[lang]["side" if side else kind].format(amount=amount_words(lang, advice), **words)
+    return table[lang]["side" if side else kind].format(amount=amount_words(lang, advice, unit), **words)
 
 
 _AND = {"en": " and ", "nl": " en "}
-"""Joins an instruction's two moves ..."""
+"""Joins an instruction's last move to the others (a comma before the ones between) ..."""
 _MOVE_VERB = {"en": "move it ", "nl": "schuif hem "}
-"""... and says the second one's verb when the first was a turn ("turn it ... and move it ...")."""
+"""... and says a move's verb when the one before it was a turn ("turn it ... and move it ...")."""
 
 
 def all_keys() -> list[str]:

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from nao_guide.core import nao_model as nm
 from nao_guide.core.frames import instrument_pose
-from nao_guide.core.gaze import DEFAULT_GAZE, HOME, clamp_posture, corners_in_view, next_search, posture_for
+from nao_guide.core.gaze import DEFAULT_GAZE, HOME, LOOK_DOWN, clamp_posture, corners_in_view, next_search, posture_for
 from nao_guide.core.instrument import load_instrument
 from nao_guide.core.placement import ACCEPTED
 
@@ -53,6 +53,16 @@ def test_the_search_goes_round_every_posture_from_home() -> None:
         seen.append(next_search(seen[-1]))
     assert seen[0] == HOME and set(seen) == set(DEFAULT_GAZE.search)
     assert next_search(seen[-1]) == HOME
+
+
+def test_one_slid_too_close_is_looked_for_down_first_and_seen_better_there() -> None:
+    """Overshooting "closer", a visitor takes it out of the view below: the head looks down first."""
+    close = instrument_pose(0.17, 0.0, ACCEPTED.nominal_height, math.radians(-7.0))
+    assert corners_in_view(close, CORNERS, LOOK_DOWN) > corners_in_view(close, CORNERS, HOME)
+    assert posture_for(close, CORNERS) == LOOK_DOWN
+    assert next_search(HOME, last_seen=close) == LOOK_DOWN
+    assert next_search(LOOK_DOWN, last_seen=close) == HOME  # then round the others
+    assert next_search(HOME, last_seen=ACCEPTED.nominal_pose()) == next_search(HOME)
 
 
 def test_postures_are_within_the_head_joints_limits() -> None:

@@ -44,7 +44,6 @@ from nao_guide.robot.base import CameraImage, EyeState
 from nao_guide.robot.sim.scenario import Grip, default_scenario, with_overrides
 from nao_guide.robot.sim.visitor import STUBBORN, SimVisitor, VisitorConfig
 
-
 _ALARM_ORDER = itertools.count()
 
 

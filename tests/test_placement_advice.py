@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nao_guide.core.frames import instrument_pose, planar_yaw
-from nao_guide.core.placement import ACCEPTED, MOVES, TURNS, Advice, AdviceKind, Advisor, advise
+from nao_guide.core.placement import ACCEPTED, DEFAULT_ADVICE, MOVES, TURNS, Advice, AdviceKind, Advisor, advise
 
 Z = ACCEPTED.nominal_height
 
@@ -41,25 +42,30 @@ def test_following_any_advice_exactly_never_leads_away(x: float, y: float, yaw: 
     if advice.kind is AdviceKind.GOOD:
         assert ACCEPTED.contains(T)
         return
-    moved = {("x", "y", "yaw").index(a.axis) for a in (advice, advice.also) if a is not None}
+    moved = {("x", "y", "yaw").index(a.axis) for a in advice.parts()}
+    assert len(moved) == len(advice.parts()) <= DEFAULT_ADVICE.most_in_one  # each axis once
     for axis in moved:
         assert after_e[axis] < before_e[axis], (advice, before_e, after_e)
-    for other in set(range(3)) - moved:  # at most two moves an instruction: the other axis is left alone
+    for other in set(range(3)) - moved:  # an axis not in the instruction is left alone
         assert math.isclose(after_e[other], before_e[other], abs_tol=1e-9)
 
 
 @given(xs, ys, yaws)
 @settings(max_examples=200, deadline=None)
-def test_a_second_move_is_said_only_while_its_axis_is_outside_the_region(x: float, y: float, yaw: float) -> None:
+def test_a_further_move_is_said_only_while_its_axis_is_outside_the_region(x: float, y: float, yaw: float) -> None:
     T = _pose(x, y, yaw)
     advice = Advisor().advise(T)
     region = {"x": (ACCEPTED.x_max - ACCEPTED.x_min) / 2, "y": ACCEPTED.y_tolerance, "yaw": ACCEPTED.yaw_tolerance}
     error = dict(zip(("x", "y", "yaw"), _errors(T), strict=True))
-    if advice.also is not None:
-        assert advice.also.axis != advice.axis and error[advice.also.axis] > region[advice.also.axis]
-        assert advice.also.also is None
-    elif advice.axis:
-        assert all(error[a] <= region[a] for a in error if a != advice.axis)
+    if advice.axis:  # every other axis outside the region is in the same sentence, and only those
+        assert {a.axis for a in advice.parts()[1:]} == {a for a in error if a != advice.axis and error[a] > region[a]}
+
+
+def test_two_moves_an_instruction_when_configured_so() -> None:
+    T = _pose(0.30, -0.08, math.radians(18))
+    assert len(Advisor().advise(T).parts()) == 3
+    two = Advisor(config=replace(DEFAULT_ADVICE, most_in_one=2)).advise(T)
+    assert [a.axis for a in two.parts()] == ["y", "yaw"]
 
 
 def test_the_table_is_judged_only_near_the_region() -> None:
@@ -111,7 +117,7 @@ def test_good_is_said_only_inside_the_region_and_amounts_are_what_people_can_do(
         assert ACCEPTED.contains(T)
     elif advice.kind in MOVES:
         assert advice.amount >= 1 and float(advice.amount).is_integer()
-        assert advice.amount <= 10 or advice.amount % 5 == 0
+        assert advice.amount < DEFAULT_ADVICE.whole_cm_below or advice.amount % DEFAULT_ADVICE.coarse_step_cm == 0
     elif advice.kind in TURNS:
         assert advice.amount >= 5 and advice.amount % 5 == 0
 

@@ -197,6 +197,20 @@ def test_advice_is_spoken_with_its_amount_in_words_and_the_robots_own_sides(lang
     assert far == prompts.render(lang, "advice.closer", advice=Advice(AdviceKind.CLOSER, 3))  # seen whole, far
 
 
+def test_every_move_of_an_instruction_is_said_in_one_sentence_moves_first() -> None:
+    """A first put-down is off on all three axes: one sentence, the turn last, a second centimetre move said
+    without its unit again; a follow-up starts "Now" and leaves out "Please move it"."""
+    advice = Advice(AdviceKind.LEFT, 7, also=Advice(AdviceKind.CLOCKWISE, 20, also=Advice(AdviceKind.CLOSER, 14)))
+    assert prompts.render("en", "advice.left", advice=advice) == (
+        "Please move it seven centimetres to my left, fourteen closer to me and turn it twenty degrees clockwise.")
+    assert prompts.render("nl", "advice.left", advice=advice) == (
+        "Schuif hem zeven centimeter naar mijn linkerkant, veertien naar me toe en draai hem twintig graden met de "
+        "klok mee.")
+    turn_first = Advice(AdviceKind.ANTICLOCKWISE, 10, also=Advice(AdviceKind.FARTHER, 3))
+    assert prompts.render("en", "advice.anticlockwise.next", advice=turn_first) == (
+        "Now turn it ten degrees anticlockwise and move it three centimetres away from me.")
+
+
 def test_unknown_language_or_prompt_is_an_error_naming_what_exists() -> None:
     with pytest.raises(ValueError, match="en, nl"):
         prompts.render("fr", "hello")

@@ -4,8 +4,9 @@ At the head's home posture (zero yaw and pitch: where the key-frames were taken,
 robot plays) the bottom camera sees the accepted region whole, but a visitor's first put-down (26-36 cm
 away, up to 12 cm to a side, 25 degrees turned) lies wholly in view in only three of five cases. Raised a
 little and turned 17 degrees to either side, three postures see every such put-down whole (checked against
-the nominal camera in tests/test_gaze.py). The search goes through them until the instrument is seen; once
-it is, the head takes the posture that sees it whole, home as soon as home does.
+the nominal camera in tests/test_gaze.py); lowered, it sees one slid too close. The search goes through them
+until the instrument is seen; once it is, the head takes the posture that sees it whole, home as soon as home
+does.
 """
 
 from __future__ import annotations
@@ -22,14 +23,21 @@ from nao_guide.core.frames import apply
 HeadPosture = tuple[float, float]
 """(HeadYaw, HeadPitch), radians."""
 HOME: HeadPosture = (0.0, 0.0)
+LOOK_DOWN: HeadPosture = (0.0, 0.3)
+"""Lowered: an instrument slid too close (12-18 cm from the torso) shows its near bars from here; from home
+it leaves the view below 16-18 cm."""
 
 
 @dataclass(frozen=True)
 class GazeConfig:
     """The search postures and how the head moves between them."""
 
-    search: tuple[HeadPosture, ...] = (HOME, (0.0, -0.15), (0.3, -0.15), (-0.3, -0.15))
-    """Home, then raised a little (the far part of the table), then turned to the left and the right."""
+    search: tuple[HeadPosture, ...] = (HOME, (0.0, -0.15), (0.3, -0.15), (-0.3, -0.15), LOOK_DOWN)
+    """Home, then raised a little (the far part of the table), then turned to the left and the right, then
+    down..."""
+    down_first_within: float = 0.19
+    """... or down first when it went out of view last seen nearer than this (m along torso x: the region's
+    near edge): visitors slide it toward the robot more often than anywhere else, and overshoot."""
     margin_px: float = 12.0
     """Corners nearer the image's edge than this do not count as in view."""
     move_seconds: float = 0.4
@@ -63,12 +71,18 @@ def posture_for(T_torso_instrument: np.ndarray, corners: np.ndarray, config: Gaz
     return whole[0] if whole else config.search[int(np.argmax(seen))]
 
 
-def next_search(current: HeadPosture | None, config: GazeConfig = DEFAULT_GAZE) -> HeadPosture:
-    """The search posture after `current` (round the list; home's successor when `current` is none of them)."""
+def next_search(current: HeadPosture | None, config: GazeConfig = DEFAULT_GAZE,
+                last_seen: np.ndarray | None = None) -> HeadPosture:
+    """The search posture after `current` (round the list; home's successor when `current` is none of them);
+    `LOOK_DOWN` first when the instrument has just gone out of view near the robot (`last_seen`, its last
+    T_torso_instrument, nearer than `down_first_within`)."""
     postures: Sequence[HeadPosture] = config.search
+    if last_seen is not None and float(last_seen[0, 3]) < config.down_first_within and LOOK_DOWN in postures \
+            and current != LOOK_DOWN:
+        return LOOK_DOWN
     k = postures.index(current) if current in postures else -1
     return postures[(k + 1) % len(postures)]
 
 
-__all__ = ["DEFAULT_GAZE", "HOME", "GazeConfig", "HeadPosture", "clamp_posture", "corners_in_view", "next_search",
-           "posture_for"]
+__all__ = ["DEFAULT_GAZE", "HOME", "LOOK_DOWN", "GazeConfig", "HeadPosture", "clamp_posture", "corners_in_view",
+           "next_search", "posture_for"]

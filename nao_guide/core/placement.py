@@ -163,8 +163,12 @@ class Advice:
         own = self.own_motion()
         if self.also is None:
             return own
-        other = self.also.own_motion()
+        other = self.also.motion()
         return (own[0] + other[0], own[1] + other[1], own[2] + other[2])
+
+    def parts(self) -> list[Advice]:
+        """This move and the ones said with it, in the order they are said."""
+        return [self] + (self.also.parts() if self.also is not None else [])
 
     def own_motion(self) -> tuple[float, float, float]:
         """`motion` without the second move."""
@@ -191,12 +195,12 @@ class Advice:
 class AdviceConfig:
     """How advice is chosen. Metres and radians."""
 
-    inner_x: float = 0.008
+    inner_x: float = 0.011
     """"Good" is first said only inside this half-width around the region's middle distance (the region's
     half-width is 12.5 mm)..."""
-    inner_y: float = 0.007
+    inner_y: float = 0.0085
     """... this far to the side (region: 10 mm)..."""
-    inner_yaw: float = math.radians(3.5)
+    inner_yaw: float = math.radians(4.5)
     """... and turned at most this much (region: 5 degrees). Once good, it stays good anywhere in the region
     (hysteresis): a small nudge does not bring the instructions back."""
     order: tuple[str, ...] = ("y", "yaw", "x")
@@ -205,18 +209,23 @@ class AdviceConfig:
     fine_turn_deg: float = 5.0
     """Turns are asked for in steps of this many degrees ("a little")..."""
     coarse_step_cm: float = 5.0
-    """... moves in whole centimetres up to 10 cm, in steps of this beyond."""
+    """... moves in whole centimetres up to `whole_cm_below`, in steps of this beyond..."""
+    whole_cm_below: float = 20.0
+    """... (a step rounds by up to half of itself: on top of the visitor's own error, more to put right)."""
     combine: bool = True
     """While another axis is outside the region too, say its move in the same sentence (`Advice.also`): a
-    visitor's first put-down is off on two or three axes, one at a time took five to eleven instructions."""
+    visitor's first put-down is off on two or three axes, one at a time took five to eleven instructions..."""
+    most_in_one: int = 3
+    """... at most this many moves in one sentence (every axis: two left the third for an instruction of its
+    own, about eight seconds of a visit)."""
 
 
 DEFAULT_ADVICE = AdviceConfig()
 
 
-def _round_cm(error_m: float, step_cm: float) -> float:
+def _round_cm(error_m: float, step_cm: float, whole_below: float = 10.0) -> float:
     cm = abs(error_m) * 100.0
-    amount = float(round(cm)) if cm < 10.0 else step_cm * round(cm / step_cm)
+    amount = float(round(cm)) if cm < whole_below else step_cm * round(cm / step_cm)
     return max(1.0, amount)
 
 
@@ -295,19 +304,22 @@ class Advisor:
             self.axis = pending[0]
         advice = self._instruction(self.axis, err[self.axis], rough, by_colours and rough)
         partly = rough and not by_colours  # a pose half out of view is too rough to ask two things of
-        second = [a for a in self.config.order if a != self.axis and abs(err[a]) > self._outer(a)]
-        if self.config.combine and second and not partly:
-            return replace(advice, also=self._instruction(second[0], err[second[0]], rough, by_colours and rough))
-        return advice
+        others = [a for a in self.config.order if a != self.axis and abs(err[a]) > self._outer(a)]
+        if not self.config.combine or partly:
+            return advice
+        chain: Advice | None = None
+        for axis in reversed(others[:self.config.most_in_one - 1]):
+            chain = replace(self._instruction(axis, err[axis], rough, by_colours and rough), also=chain)
+        return replace(advice, also=chain)
 
     def _instruction(self, axis: str, error: float, rough: bool, by_colours: bool) -> Advice:
         c = self.config
         if axis == "x":
             kind = AdviceKind.CLOSER if error > 0 else AdviceKind.FARTHER
-            return Advice(kind, _round_cm(error, c.coarse_step_cm), rough, by_colours)
+            return Advice(kind, _round_cm(error, c.coarse_step_cm, c.whole_cm_below), rough, by_colours)
         if axis == "y":
             kind = AdviceKind.RIGHT if error > 0 else AdviceKind.LEFT
-            return Advice(kind, _round_cm(error, c.coarse_step_cm), rough, by_colours)
+            return Advice(kind, _round_cm(error, c.coarse_step_cm, c.whole_cm_below), rough, by_colours)
         kind = AdviceKind.CLOCKWISE if error > 0 else AdviceKind.ANTICLOCKWISE
         return Advice(kind, _round_deg(error, c.fine_turn_deg), rough, by_colours)
 

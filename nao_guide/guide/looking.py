@@ -27,6 +27,8 @@ class Looking:
         self.head: HeadPosture | None = None
         """Where the head was last pointed (None: not yet, or wherever something else left it)."""
         self.eye_state: EyeState | None = None
+        self.last_seen: np.ndarray | None = None
+        """Where the instrument was seen last, until the search has looked for it once."""
 
     def toward(self, posture: HeadPosture) -> None:
         """Turn the head to `posture`; only the head moves."""
@@ -39,7 +41,12 @@ class Looking:
 
     def after(self, pose: np.ndarray | None, corners: np.ndarray) -> None:
         """After a look: on with the search when nothing was seen, else the posture that sees it whole."""
-        self.toward(next_search(self.head) if pose is None else posture_for(pose, corners, self.gaze))
+        if pose is not None:
+            self.last_seen = pose
+            self.toward(posture_for(pose, corners, self.gaze))
+            return
+        last, self.last_seen = self.last_seen, None
+        self.toward(next_search(self.head, self.gaze, last))
 
     def eyes(self, state: EyeState) -> None:
         """Show `state` on the eye LEDs (and tell the UI)."""

@@ -16,9 +16,9 @@ from nao_guide.core.placement import Advice, Advisor
 class GuideConfig:
     """Pacing and limits. Seconds of robot time, metres, radians."""
 
-    look_interval: float = 0.6
-    """Placement: look at the instrument this often (people move it in seconds; the thesis' Wi-Fi gave 2.5
-    frames a second)."""
+    look_interval: float = 0.3
+    """Placement: look at the instrument this often (people move it in seconds, a few centimetres a second;
+    the thesis' Wi-Fi gave 2.5 frames a second; detection takes 40 ms)."""
     poll: float = 0.02
     """Longest wait between checks for a stop request."""
     still_distance: float = 0.004
@@ -120,7 +120,7 @@ class Pacing:
             return _key(advice, "more")
         if advice.axis and last.axis == advice.axis and advice.kind is not last.kind:
             return _key(advice, "too_far")
-        return _key(advice)
+        return _key(advice, "next" if last.axis and advice.axis else "")  # after a move: "Now ...", the short way
 
 
 def _key(advice: Advice, variant: str = "") -> str:

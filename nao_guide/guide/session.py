@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -229,7 +230,7 @@ class Guide:
         good_looks = 0
         table_looks = 0
         unseen, seen_once = 0, False
-        self.looking.head = None  # wherever the aim check or a song left it
+        self.looking.head, self.looking.last_seen = None, None  # wherever the aim check or a song left it
         self.looking.toward(HOME)
         next_look = self._now()
         while True:
@@ -286,6 +287,8 @@ class Guide:
                 pacing.said(Advice(AdviceKind.NOT_SEEN), pose, now, self.advisor,
                             self._speech_seconds(self.say("start_over")), restart=True)
                 continue
+            if key.endswith(".wrong_way_explicit"):  # the other way twice: one thing, said the long way
+                advice = replace(advice, also=None)
             words = self.say(key, advice)
             self.result.advice_given += 1
             pacing.said(advice, pose, now, self.advisor, self._speech_seconds(words))
