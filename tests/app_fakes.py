@@ -84,7 +84,8 @@ class FakeGuide:
         self._say("place_request", "Please put the metallophone in front of me.")
         self._emit(EyesChanged(self.t, "searching"))
         closer = Advice(AdviceKind.CLOSER, 2.0)
-        self._emit(Preview(self.t, CARD, (320.0, 240.0), (330.0, 200.0), closer, found=True))
+        self._emit(Preview(self.t, CARD, (320.0, 240.0), (330.0, 200.0), closer, found=True,
+                           target_outline=((230.0, 180.0), (200.0, 300.0), (440.0, 300.0), (410.0, 180.0))))
         self._emit(EyesChanged(self.t, "seen"))
         self._say("advice.closer", "Please move it two centimetres closer to me.", closer)
         self._wait_continue()

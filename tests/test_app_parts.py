@@ -39,6 +39,15 @@ def test_the_crosses_are_drawn_where_they_belong() -> None:
     assert px[20, 16].tolist() == [255, 255, 255]  # the arrow: closer to the robot is down the image
 
 
+def test_the_target_outline_is_drawn_closed_in_green() -> None:
+    card = sample_card()
+    square = ((40.0, 40.0), (40.0, 200.0), (280.0, 200.0), (280.0, 40.0))
+    px = preview_pixels(card, 64, 24, Overlay(centre_cross=False, target_outline=square))
+    # scaled by a tenth: its sides at x = 4 and 28, y = 4 and 20
+    assert all(px[y, x].tolist() == list(GREEN) for x, y in ((4, 10), (28, 10), (15, 4), (15, 20)))
+    assert px[12, 16].tolist() != list(GREEN)  # inside it, the picture
+
+
 def test_scripts_are_read_with_clear_messages(tmp_path: Path) -> None:
     steps = parse_script("# a comment\nf2\npress 1 2 3\ntype Lotte\nwait 0.5\nexpect Lotte  # checked\n")
     assert [s[1] for s in steps] == ["press", "press", "type", "wait", "expect"]

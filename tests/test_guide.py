@@ -239,6 +239,11 @@ def test_a_visitor_following_the_advice_gets_it_into_a_good_position(seed: int) 
     assert any(p.blue_px is not None and p.found for p in previews)
     good = [p for p in previews if p.advice is not None and p.advice.kind is AdviceKind.GOOD]
     assert good and all(p.blue_px is not None and math.dist(p.blue_px, p.green_px) <= _inner_px(guide) for p in good)
+    # the target outline: the instrument's corner key-points where it should stand, round the green cross
+    outline = np.array(previews[0].target_outline)
+    assert outline.shape == (4, 2) and all(np.array_equal(p.target_outline, outline) for p in previews)
+    gu, gv = _target_px(guide)
+    assert outline[:, 0].min() < gu < outline[:, 0].max() and outline[:, 1].min() < gv < outline[:, 1].max()
 
 
 def test_the_eyes_show_searching_seen_good_and_then_nothing_in_particular() -> None:

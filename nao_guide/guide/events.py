@@ -63,6 +63,9 @@ class Preview:
     heads: tuple[HeadMark, ...] = ()
     found: bool = False
     """The instrument was found (False with a blue cross: only a rough estimate, partly out of view)."""
+    target_outline: tuple[tuple[float, float], ...] = ()
+    """Where the instrument should stand: its key-points' outline at the region's nominal pose, in this frame
+    (empty when it cannot be projected), for the visitor to slide it into."""
 
 
 @dataclass(frozen=True)

@@ -28,15 +28,34 @@ def head_marks(sightings: dict[Side, HeadSighting]) -> tuple[HeadMark, ...]:
 
 
 def placement_preview(frame: CameraImage, det: Detection, pose: np.ndarray | None, advice: Advice | None,
-                      region: AcceptedRegion, calibration: Calibration) -> Preview:
-    """A placement look as the camera view shows it (`pose`: the detection's pose, or its rough estimate)."""
+                      region: AcceptedRegion, calibration: Calibration, corners: np.ndarray) -> Preview:
+    """A placement look as the camera view shows it (`pose`: the detection's pose, or its rough estimate;
+    `corners`: the instrument's corner key-points, for the target outline)."""
     blue: tuple[float, float] | None = None
     if det.keypoints_px is not None and len(det.keypoints_px) >= 5:
         blue = _px(det.keypoints_px[4])  # the fifth key-point is the centre (the instrument frame's origin)
     elif pose is not None and det.T_torso_camera is not None:
         blue = project_centre(pose, det.T_torso_camera, calibration)
     green = target_px(frame.bgr, frame.T_torso_camera, region, calibration)
-    return Preview(frame.time, frame.bgr, green, blue, advice, det.keypoints_px, found=det.found)
+    outline = target_outline(frame.T_torso_camera, region, calibration, corners)
+    return Preview(frame.time, frame.bgr, green, blue, advice, det.keypoints_px, found=det.found,
+                   target_outline=outline)
+
+
+def target_outline(T_torso_camera: np.ndarray, region: AcceptedRegion, calibration: Calibration,
+                   corners: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The instrument's outline where the robot wants it: its four corner key-points at the region's nominal
+    pose, in this frame, in the order that goes round it; () if one is behind the camera."""
+    T_camera_instrument = np.linalg.inv(T_torso_camera) @ region.nominal_pose()
+    px = project_plane(T_camera_instrument, np.asarray(corners)[:, :2], calibration)
+    if not np.isfinite(px).all():
+        return ()
+    return tuple((float(u), float(v)) for u, v in px[list(OUTLINE_ORDER)])
+
+
+OUTLINE_ORDER = (0, 1, 3, 2)
+"""The corner key-points in the order that goes round the instrument (Instrument.corners: far-left, near-left,
+far-right, near-right)."""
 
 
 def target_px(bgr: np.ndarray, T_torso_camera: np.ndarray, region: AcceptedRegion,

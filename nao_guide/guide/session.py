@@ -305,7 +305,8 @@ class Guide:
 
     def _preview(self, frame: CameraImage, det: Detection, pose: np.ndarray | None,
                  advice: Advice | None) -> Preview:
-        return placement_preview(frame, det, pose, advice, self.region, self.detector.calibration)
+        return placement_preview(frame, det, pose, advice, self.region, self.detector.calibration,
+                                 self.detector.instrument.corners)
 
     # --- grip --------------------------------------------------------------------------------------------
     def grip(self, sides: Sequence[Side] = SIDES, ask: GripAsk = "beater_request") -> bool:

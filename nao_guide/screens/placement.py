@@ -80,7 +80,8 @@ class PlacementScreen(CameraScreen):
             self.log_said(event.text)
         elif isinstance(event, Preview) and not event.heads:
             direction, _ = advice_arrow(event.advice)
-            overlay = Overlay(target_px=event.green_px, instrument_px=event.blue_px, arrow=direction)
+            overlay = Overlay(target_px=event.green_px, instrument_px=event.blue_px, arrow=direction,
+                              target_outline=event.target_outline)
             self.query_one(CameraView).show(event.bgr, overlay)
             if event.blue_px is None:
                 status = self.w("not_seen")

@@ -32,6 +32,8 @@ class Overlay:
     """Where the instrument's centre is seen (blue cross), or None."""
     arrow: tuple[float, float] | None = None
     """Direction of the next move in image coordinates (x right, y down), unit-free; None: no arrow."""
+    target_outline: Sequence[tuple[float, float]] = ()
+    """Where the instrument should stand, drawn green round these points (closed)."""
     heads: Sequence[tuple[float, float, float, bool]] = field(default_factory=tuple)
     """Beater heads: (u, v, radius, found). Found heads are drawn yellow, expected-but-unseen ones red."""
 
@@ -114,6 +116,9 @@ def preview_pixels(bgr: np.ndarray, cells_w: int, cells_h: int, overlay: Overlay
     if overlay.centre_cross:
         gx, gy = overlay.target_px or (w / 2, h / 2)
         draw_cross(img, gx * sx, gy * sy, arm, GREEN)
+    outline = list(overlay.target_outline)
+    for (u0, v0), (u1, v1) in zip(outline, outline[1:] + outline[:1], strict=True):
+        draw_line(img, u0 * sx, v0 * sy, u1 * sx, v1 * sy, GREEN)
     if overlay.instrument_px is not None:
         u, v = overlay.instrument_px
         draw_cross(img, u * sx, v * sy, arm, BLUE)
