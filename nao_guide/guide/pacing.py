@@ -69,6 +69,7 @@ class Pacing:
         self.moving_since = math.nan
         self.pose_at_said: np.ndarray | None = None
         self.error_at_said = math.nan
+        self.previous_pose: np.ndarray | None = None
         self.rest_pose: np.ndarray | None = None
         self.rest_since = math.nan
         """The first look of the current still spell, and when it was taken."""
@@ -89,8 +90,10 @@ class Pacing:
     def decide(self, advice: Advice, pose: np.ndarray | None, now: float, advisor: Advisor,
                cfg: GuideConfig) -> str | None:
         loose = cfg.rough_still if advice.rough else 1.0
-        if math.isnan(self.rest_since) or not _close(pose, self.rest_pose, cfg, loose):
-            self.rest_pose, self.rest_since = pose, now
+        step_still = _close(pose, self.previous_pose, cfg, loose)
+        self.previous_pose = pose
+        if math.isnan(self.rest_since) or not step_still or not _close(pose, self.rest_pose, cfg, loose):
+            self.rest_pose, self.rest_since = pose, now  # a new still spell (a step counts: a move's start)
         resting = now - self.rest_since >= cfg.rest_seconds - 1e-9
         moved = not _close(pose, self.pose_at_said, cfg, loose)
         if resting:
