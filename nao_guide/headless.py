@@ -33,6 +33,7 @@ from nao_guide.guide import (
     GuideResult,
     NoteStruck,
     Placed,
+    Pointed,
     Problem,
     Said,
     ServoProgress,
@@ -72,6 +73,8 @@ def _describe(event: GuideEvent) -> tuple[str, str] | None:
         return "robot", f'says: "{event.text}"' + (f"  [{event.advice.describe()}]" if event.advice else "")
     if isinstance(event, StageChanged):
         return "stage", event.stage.value
+    if isinstance(event, Pointed):
+        return "robot", f"points the way with its {event.side.value} arm"
     if isinstance(event, Placed):
         return "robot", f"good position {event.seconds:.1f} s after asking for the metallophone"
     if isinstance(event, ServoProgress):

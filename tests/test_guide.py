@@ -21,7 +21,7 @@ from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.frames import instrument_pose, planar_yaw
 from nao_guide.core.gaze import DEFAULT_GAZE
 from nao_guide.core.instrument import load_instrument
-from nao_guide.core.nao_model import HEAD_JOINTS, Side
+from nao_guide.core.nao_model import HEAD_JOINTS, READY_POSE, Side, arm_joint_names, mirrored_pose
 from nao_guide.core.placement import ACCEPTED, AdviceKind
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.calibration import nominal_calibration
@@ -35,6 +35,7 @@ from nao_guide.guide import (
     GuideEvent,
     GuideStopped,
     Placed,
+    Pointed,
     Preview,
     Said,
     Stage,
@@ -183,12 +184,32 @@ class FakeDetector:
         return Detection(False, frame.time, T_torso_camera=frame.T_torso_camera, message="too few matches")
 
 
+class ReadyRobot(FakeRobot):
+    """Its arms stand at the ready pose and move in their own time (a gesture does not stop the clock)."""
+
+    def __init__(self, sim: FakeSim) -> None:
+        super().__init__(sim)
+        self.arm_moves: list[tuple[float, float, tuple[str, ...]]] = []
+        """(start, end, joints) of every arm move."""
+
+    def commanded_positions(self, names: Any) -> np.ndarray:
+        ready = mirrored_pose(READY_POSE)
+        return np.array([ready.get(n, 0.0) for n in names])
+
+    def start_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> float:
+        if tuple(names) == HEAD_JOINTS:
+            return super().start_trajectory(names, times, angles)
+        self.arm_moves.append((self.sim.time, self.sim.time + float(times[-1]), tuple(names)))
+        return self.sim.time + float(times[-1])
+
+
 def _world(seed: int, visitor: VisitorConfig | None = None, config: GuideConfig | None = None,
-           with_visitor: bool = True, **overrides: object) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
+           with_visitor: bool = True, robot_class: type[FakeRobot] = FakeRobot,
+           **overrides: object) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
     scenario = with_overrides(default_scenario("twin"), seed=seed, instrument__mode="visitor", beaters__in_hands=False,
                               **overrides)
     sim = FakeSim(scenario)
-    robot = FakeRobot(sim)
+    robot = robot_class(sim)
     events: list[GuideEvent] = []
     hooks = SimVisitor(sim, visitor or VisitorConfig(), seed=seed) if with_visitor else None  # type: ignore[arg-type]
     guide = Guide(robot, FakeDetector(sim, seed), listener=events.append, table=object(),  # type: ignore[arg-type]
@@ -282,6 +303,39 @@ def test_an_instrument_that_leaves_the_view_is_looked_for_before_it_is_asked_for
     assert set(looks[gone:first_ask]) == {"unseen"} and first_ask - gone >= len(DEFAULT_GAZE.search)
     turned = [tuple(a) for _, a in robot.head_moves]
     assert set(DEFAULT_GAZE.search) <= set(turned)
+
+
+def test_a_long_move_to_a_side_is_pointed_with_that_arm_and_the_head_searches_only_with_the_arms_still() -> None:
+    """Each instruction with a sideways part of 5 cm or more is pointed, with that side's arm, as it is said;
+    no other; no look round for the instrument while an arm is out; placement ends with the arms back."""
+    pointed_said = searched = 0
+    for seed in range(6):
+        guide, robot, _sim, events = _world(seed, robot_class=ReadyRobot)
+        assert isinstance(robot, ReadyRobot)
+        searches: list[tuple[float, bool]] = []
+        after = guide.looking.after
+
+        def looked(pose: Any, corners: Any, guide: Guide = guide, searches: list[tuple[float, bool]] = searches,
+                   after: Any = after) -> None:
+            if pose is None:
+                searches.append((guide.robot.time(), guide.pointing.moving(guide.robot.time())))
+            after(pose, corners)
+
+        guide.looking.after = looked  # type: ignore[method-assign]
+        assert guide.place()
+        pointed = [e for e in events if isinstance(e, Pointed)]
+        for said in _said(events):
+            side = next((Side.LEFT if p.kind is AdviceKind.LEFT else Side.RIGHT for p in said.advice.parts()
+                         if p.axis == "y" and p.amount >= 5.0), None) if said.advice is not None else None
+            shown = [e.side for e in pointed if e.time == said.time]
+            assert shown == ([side] if side is not None else []), said.text
+            pointed_said += side is not None
+        assert [(e.time, arm_joint_names(e.side)) for e in pointed] == [(t, n) for t, _, n in robot.arm_moves]
+        assert not any(moving for _, moving in searches)
+        searched += len(searches)
+        placed = next(e for e in events if isinstance(e, Placed))
+        assert all(end <= placed.time for _, end, _ in robot.arm_moves)
+    assert pointed_said >= 3 and searched  # the visitors' put-downs needed both
 
 
 def test_a_problem_shows_in_the_eyes() -> None:

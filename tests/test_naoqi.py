@@ -15,10 +15,11 @@ import qi
 from nao_guide.core import nao_model as nm
 from nao_guide.core.camera import T_torso_camera
 from nao_guide.core.kinematics.trajectory import plan
-from nao_guide.core.placement import ACCEPTED
+from nao_guide.core.placement import ACCEPTED, Advice, AdviceKind
 from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.keyframes import DEFAULT_SET, load_keyframe_set
 from nao_guide.guide import Guide, Said
+from nao_guide.guide.pointing import DEFAULT_POINTING, Pointing, side_pose
 from nao_guide.robot.base import EYE_COLOURS, CameraImage, CameraTimeout, CannotConnect, MotorHot, Robot, RobotError
 from nao_guide.robot.connect import is_simulation, open_robot, robot_session
 from nao_guide.robot.naoqi import names as api
@@ -284,6 +285,20 @@ def test_the_eyes_follow_the_guide_over_libqi(nao, robot):
     shown = [c for _, name, c in nao.services["ALLeds"].fades[start:] if name == "FaceLeds"]
     assert shown[0] == EYE_COLOURS["searching"] and shown[-1] == EYE_COLOURS["neutral"]
     assert shown[-2] == EYE_COLOURS["good"]
+
+
+def test_the_robot_points_the_way_over_libqi(nao, robot):
+    """A long move to the left: the virtual NAO's left arm goes out to the pointing pose and comes back to where
+    it was; the right arm stays."""
+    left, right = nm.arm_joint_names(nm.Side.LEFT), nm.arm_joint_names(nm.Side.RIGHT)
+    before_left, before_right = robot.commanded_positions(left), robot.commanded_positions(right)
+    pointing = Pointing(robot, lambda event: None)
+    assert pointing.show(Advice(AdviceKind.LEFT, 10.0), 1.0) is nm.Side.LEFT
+    time.sleep(DEFAULT_POINTING.out_seconds + 0.3)
+    assert np.allclose(robot.joint_positions(left), side_pose(nm.POINT_POSE, nm.Side.LEFT), atol=0.05)
+    robot.wait_until(pointing.until)
+    assert np.allclose(robot.commanded_positions(left), before_left, atol=1e-3)
+    assert np.allclose(robot.commanded_positions(right), before_right, atol=1e-6)
 
 
 def test_a_head_touch_is_seen_once(nao, robot):

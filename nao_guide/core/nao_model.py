@@ -193,6 +193,14 @@ READY_POSE = {
 """Left-arm angles of the pose the robot starts and rests in: hands in front of the chest, beaters clear
 of the instrument and the table. The right arm mirrors it."""
 
+POINT_POSE = {
+    "ShoulderPitch": 0.0, "ShoulderRoll": 0.6, "ElbowYaw": -1.2, "ElbowRoll": -0.05, "WristYaw": 0.0,
+}
+"""Left-arm angles of "this way": the arm stretched out level, forward and 34 degrees to the side, the hand
+about 12 cm above the bars and 23 cm out from the middle, on the side the instrument is to go toward (the
+visitor's hands are on the other): out of the bottom camera's view at every search posture
+(tests/test_pointing.py). The right arm mirrors it."""
+
 
 def mirrored_pose(left: dict[str, float]) -> dict[str, float]:
     """Full joint-name -> angle map for both arms from left-arm values (roll and yaw joints mirrored)."""

@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from nao_guide.core.nao_model import Side
 from nao_guide.core.placement import Advice
 from nao_guide.performer import HeadMark, NoteStruck, PerformanceReport, PlayEvent, Problem, ServoProgress
 from nao_guide.robot.base import EyeState
@@ -77,6 +78,14 @@ class EyesChanged:
 
 
 @dataclass(frozen=True)
+class Pointed:
+    """The robot points the way with this arm while it says a long move to that side (guide/pointing.py)."""
+
+    time: float
+    side: Side
+
+
+@dataclass(frozen=True)
 class Placed:
     time: float
     seconds: float
@@ -108,7 +117,7 @@ class Finished:
     result: GuideResult
 
 
-GuideEvent = StageChanged | Said | Preview | EyesChanged | Placed | Problem | Finished | PlayEvent
+GuideEvent = StageChanged | Said | Preview | EyesChanged | Pointed | Placed | Problem | Finished | PlayEvent
 Listener = Callable[[GuideEvent], None]
 
 

@@ -36,6 +36,7 @@ from nao_guide.guide.events import (
 )
 from nao_guide.guide.looking import Looking
 from nao_guide.guide.pacing import DEFAULT_GUIDE, GuideConfig, Pacing
+from nao_guide.guide.pointing import Pointing
 from nao_guide.guide.preview import head_marks, placement_preview, target_px
 from nao_guide.performer import Ear, PerformanceReport, PerformanceStopped, Performer, wait_polling
 from nao_guide.prompts import render
@@ -72,6 +73,8 @@ class Guide:
                                    servo_enabled=servo_enabled, region=region, on_heads=self._on_heads,
                                    speak=self._performer_said, lang=lang)
         self.looking = Looking(robot, self._emit, self._wait_until, self._check_stop, gaze)
+        self.pointing = Pointing(robot, self._emit)
+        self._restarts = 0
         self.stage = Stage.CONNECT
         self.result = GuideResult()
         self._continue = threading.Event()
@@ -226,7 +229,7 @@ class Guide:
         pacing.said(Advice(AdviceKind.NOT_SEEN), None, start, self.advisor,
                     self._speech_seconds(self.say("place_request")))
         good_at = math.nan
-        restarts = 0
+        self._restarts = 0
         good_looks = 0
         table_looks = 0
         unseen, seen_once = 0, False
@@ -243,6 +246,8 @@ class Guide:
             det = self.detector.detect(frame)
             pose = det.T_torso_instrument if det.found else det.estimate
             rough = not det.found and pose is not None
+            if pose is None:  # the head searches only with the arms still
+                self._wait_until(self.pointing.until)
             self.looking.after(pose, self.detector.instrument.corners)
             advice = self.advisor.advise(pose, rough, by_colours=det.reason is Reason.ROUGH)
             self.looking.eyes("searching" if pose is None else "good" if advice.kind is AdviceKind.GOOD else "seen")
@@ -268,6 +273,7 @@ class Guide:
                     self.result.placed = True
                     self.result.placement_seconds = good_at - start
                     self.looking.toward(HOME)
+                    self._wait_until(self.pointing.until)
                     self._emit(Placed(now, good_at - start))
                     if not self._ask_and_wait("press_head", "press_head_again"):
                         return self._give_up_placement("no touch on my head", "give_up_touch")
@@ -275,29 +281,38 @@ class Guide:
                     return True
                 continue
             good_looks = 0
-            key = pacing.decide(advice, pose, now, self.advisor, cfg)
-            if key is None:
-                continue
-            if key == "start_over":
-                if restarts >= cfg.max_restarts:
-                    return self._give_up_placement("the instrument kept moving the wrong way")
-                restarts += 1
-                self.result.restarts = restarts
-                self.advisor.reset()
-                pacing.said(Advice(AdviceKind.NOT_SEEN), pose, now, self.advisor,
-                            self._speech_seconds(self.say("start_over")), restart=True)
-                continue
-            if key.endswith(".wrong_way_explicit"):  # the other way twice: one thing, said the long way
-                advice = replace(advice, also=None)
-            words = self.say(key, advice)
-            self.result.advice_given += 1
-            pacing.said(advice, pose, now, self.advisor, self._speech_seconds(words))
+            if not self._instruct(pacing, advice, pose, now):
+                return self._give_up_placement("the instrument kept moving the wrong way")
+
+    def _instruct(self, pacing: Pacing, advice: Advice, pose: np.ndarray | None, now: float) -> bool:
+        """Say the next instruction if it is time, pointing the way for a long move to a side; asked to start
+        over once too often for this placement: False."""
+        key = pacing.decide(advice, pose, now, self.advisor, self.config)
+        if key is None:
+            return True
+        if key == "start_over":
+            if self._restarts >= self.config.max_restarts:
+                return False
+            self._restarts += 1
+            self.result.restarts = self._restarts
+            self.advisor.reset()
+            pacing.said(Advice(AdviceKind.NOT_SEEN), pose, now, self.advisor,
+                        self._speech_seconds(self.say("start_over")), restart=True)
+            return True
+        if key.endswith(".wrong_way_explicit"):  # the other way twice: one thing, said the long way
+            advice = replace(advice, also=None)
+        seconds = self._speech_seconds(self.say(key, advice))
+        self.result.advice_given += 1
+        pacing.said(advice, pose, now, self.advisor, seconds)
+        self.pointing.show(advice, seconds)
+        return True
 
     def _speech_seconds(self, text: str) -> float:
         return len(text.split()) / self.config.words_per_second
 
     def _give_up_placement(self, why: str, words: str = "give_up") -> bool:
         self.looking.toward(HOME)
+        self._wait_until(self.pointing.until)
         self.say(words)
         self.result.reason = why
         self._problem(why)
