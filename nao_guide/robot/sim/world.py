@@ -310,6 +310,10 @@ class Simulation:
     def true_joint_angles(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
         return self.data.qpos[self._qpos_adr[self.motors.indices(names)]].copy()
 
+    def true_joint_velocities(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
+        """rad/s, as the joints really turn (the encoders' differences lag and are quantised)."""
+        return self.data.qvel[self._dof_adr[self.motors.indices(names)]].copy()
+
     def set_true_joint_angles(self, names: list[str] | tuple[str, ...], angles: np.ndarray) -> None:
         """Teleport joints (and hold them there): for setting up a test, never for control."""
         idx = self.motors.indices(names)
