@@ -97,6 +97,8 @@ class FakeRobot:
         self.rested = False
         self.eyes: list[EyeState] = []
         self.head_moves: list[tuple[float, tuple[float, ...]]] = []
+        self.arm_moves: list[tuple[float, float, tuple[str, ...]]] = []
+        """(start, end, joints) of every arm move begun without waiting."""
 
     def time(self) -> float:
         return self.sim.time
@@ -131,16 +133,21 @@ class FakeRobot:
         return np.zeros(len(names))
 
     def commanded_positions(self, names: Any) -> np.ndarray:
-        return np.zeros(len(names))
+        """The arms stand at the ready pose, the head at home."""
+        ready = mirrored_pose(READY_POSE)
+        return np.array([ready.get(n, 0.0) for n in names])
 
     def follow_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> None:
         self.safe_moves.append(self.sim.time)
         self.sim.advance_to(self.sim.time + float(times[-1]))
 
     def start_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> float:
-        """Moves take their time at once here (as follow_trajectory), so the move has ended on return."""
-        if tuple(names) == HEAD_JOINTS:
-            self.head_moves.append((self.sim.time, tuple(float(a) for a in angles[-1])))
+        """A head move takes its time at once here (as follow_trajectory: it has ended on return); an arm
+        move is recorded and goes on in its own time (a gesture does not stop the clock)."""
+        if tuple(names) != HEAD_JOINTS:
+            self.arm_moves.append((self.sim.time, self.sim.time + float(times[-1]), tuple(names)))
+            return self.sim.time + float(times[-1])
+        self.head_moves.append((self.sim.time, tuple(float(a) for a in angles[-1])))
         self.follow_trajectory(names, times, angles)
         return self.sim.time
 
@@ -184,32 +191,12 @@ class FakeDetector:
         return Detection(False, frame.time, T_torso_camera=frame.T_torso_camera, message="too few matches")
 
 
-class ReadyRobot(FakeRobot):
-    """Its arms stand at the ready pose and move in their own time (a gesture does not stop the clock)."""
-
-    def __init__(self, sim: FakeSim) -> None:
-        super().__init__(sim)
-        self.arm_moves: list[tuple[float, float, tuple[str, ...]]] = []
-        """(start, end, joints) of every arm move."""
-
-    def commanded_positions(self, names: Any) -> np.ndarray:
-        ready = mirrored_pose(READY_POSE)
-        return np.array([ready.get(n, 0.0) for n in names])
-
-    def start_trajectory(self, names: Any, times: np.ndarray, angles: np.ndarray) -> float:
-        if tuple(names) == HEAD_JOINTS:
-            return super().start_trajectory(names, times, angles)
-        self.arm_moves.append((self.sim.time, self.sim.time + float(times[-1]), tuple(names)))
-        return self.sim.time + float(times[-1])
-
-
 def _world(seed: int, visitor: VisitorConfig | None = None, config: GuideConfig | None = None,
-           with_visitor: bool = True, robot_class: type[FakeRobot] = FakeRobot,
-           **overrides: object) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
+           with_visitor: bool = True, **overrides: object) -> tuple[Guide, FakeRobot, FakeSim, list[GuideEvent]]:
     scenario = with_overrides(default_scenario("twin"), seed=seed, instrument__mode="visitor", beaters__in_hands=False,
                               **overrides)
     sim = FakeSim(scenario)
-    robot = robot_class(sim)
+    robot = FakeRobot(sim)
     events: list[GuideEvent] = []
     hooks = SimVisitor(sim, visitor or VisitorConfig(), seed=seed) if with_visitor else None  # type: ignore[arg-type]
     guide = Guide(robot, FakeDetector(sim, seed), listener=events.append, table=object(),  # type: ignore[arg-type]
@@ -310,8 +297,7 @@ def test_a_long_move_to_a_side_is_pointed_with_that_arm_and_the_head_searches_on
     no other; no look round for the instrument while an arm is out; placement ends with the arms back."""
     pointed_said = searched = 0
     for seed in range(6):
-        guide, robot, _sim, events = _world(seed, robot_class=ReadyRobot)
-        assert isinstance(robot, ReadyRobot)
+        guide, robot, _sim, events = _world(seed)
         searches: list[tuple[float, bool]] = []
         after = guide.looking.after
 
@@ -447,7 +433,7 @@ def test_stop_in_any_waiting_stage_makes_the_arms_safe_within_100_ms(stage: Stag
     assert result.stop_requested_at == pytest.approx(asked[0])
     assert result.arms_safe_at - result.stop_requested_at <= 0.100
     assert robot.stopped_at and robot.stopped_at[0] - asked[0] <= 0.100
-    assert robot.safe_moves  # then lifted to the ready pose
+    assert not robot.safe_moves and not robot.arm_moves  # at the ready pose already: they stay there
     assert isinstance(events[-1], Finished) and events[-1].result is result
     assert [s.key for s in _said(events)][-1] == "stopped"
 
@@ -502,7 +488,7 @@ def test_halt_is_public_for_a_caller_driving_the_stages_itself() -> None:
         guide.grip()
     guide.halt()
     assert guide.result.stopped and guide.result.reason == "stopped"
-    assert robot.stopped_at and robot.safe_moves  # frozen, then lifted clear
+    assert robot.stopped_at and not robot.arm_moves  # stopped; at the ready pose there is nothing to lift
     assert [s.key for s in _said(events)][-1] == "stopped"
 
 

@@ -1,5 +1,6 @@
 """The guide in the MuJoCo simulation: one whole headless session with the simulated visitor, and the stop
-key while the aim is checked and while a song is played (arms safe within 100 ms of simulated time)."""
+key while the aim is checked and while a song is played (the beaters clear of the bars and the arms still within
+300 ms of simulated time, by the simulation's truth)."""
 
 from __future__ import annotations
 
@@ -83,24 +84,34 @@ def _guide(scenario: Any, table: Any, events: list[GuideEvent]) -> tuple[Guide, 
 
 
 @pytest.mark.parametrize("when", ["servo", "play"])
-def test_the_stop_key_makes_the_arms_safe_within_100_ms(table: Any, when: str) -> None:
+def test_the_stop_key_leaves_the_beaters_clear_and_the_arms_still_within_300_ms_on_the_body(
+        table: Any, when: str) -> None:
+    from nao_guide.bench.stopping import LIMIT_S, StopWatch
+
     events: list[GuideEvent] = []
     guide, robot = _guide(default_scenario("twin"), table, events)
-    asked: list[float] = []
+    watches: list[StopWatch] = []
 
     def stop_at(event: GuideEvent) -> None:
         events.append(event)
         due = (when == "servo" and isinstance(event, Preview) and event.heads) or \
               (when == "play" and isinstance(event, NoteStruck) and event.index == 2)
-        if due and not asked:
-            asked.append(robot.time())
+        if due and not watches:
+            assert robot.sim is not None
+            watches.append(StopWatch(robot.sim, guide.detector.instrument, robot.time()))
+            watches[0].start()
             guide.request_stop()
 
     guide.listener = stop_at
     result = guide.run(SHORT)
-    assert asked, "the stop was never requested"
+    assert watches, "the stop was never requested"
     assert result.stopped and not result.played
-    assert result.arms_safe_at - asked[0] <= 0.100
+    assert robot.sim is not None
+    robot.sim.advance_to(watches[0].pressed_at + 2.6)
+    assert watches[0].done
+    assert watches[0].safe_after() <= LIMIT_S  # the truth: clear by 10 mm, every arm joint below 0.05 rad/s
+    assert watches[0].strikes_after() == 0
+    assert result.arms_safe_at - watches[0].pressed_at <= LIMIT_S  # and the robot's own account agrees
     stages = [e.stage for e in events if isinstance(e, StageChanged)]
     assert (Stage.PLAY in stages) == (when == "play")
     assert [e.key for e in events if isinstance(e, Said)][-1] == "stopped"

@@ -10,10 +10,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from nao_guide.bench.stopping import CLEAR_MM, LIMIT_S, STILL_RAD_S, bar_clearance
 from nao_guide.core.frames import instrument_pose, planar_yaw
 from nao_guide.core.kinematics import load_reach_table
 from nao_guide.core.music.songs import parse_song
-from nao_guide.core.nao_model import SIDES, Side
+from nao_guide.core.nao_model import SIDES, Side, arm_joint_names
 from nao_guide.core.player import TooFast
 from nao_guide.core.servo import ArmStatus
 from nao_guide.core.vision.detector import InstrumentDetector
@@ -36,7 +37,8 @@ from nao_guide.robot.sim.world import Simulation
 
 ONSET_MS = 20.0
 """Largest |hit time - onset| for any note (the issue's median bound; measured p95 is far lower)."""
-STOP_WITHIN = 0.100
+STOP_WITHIN = LIMIT_S
+"""The stop key's answer: the beaters clear and the arms still (bench/stopping.py)."""
 """A stop request halts the arms within this much robot time."""
 
 TUNE = parse_song("X:1\nT:Test tune\nM:4/4\nL:1/8\nQ:1/4=120\nK:C\n"
@@ -177,7 +179,7 @@ def test_a_moved_instrument_pauses_the_song_and_it_recovers(session) -> None:  #
     assert {n.index for n in score.notes} == set(range(report.planned))  # every note played once
 
 
-def test_a_stop_request_halts_within_100_ms_of_robot_time(session) -> None:  # type: ignore[no-untyped-def]
+def test_a_stop_request_leaves_the_beaters_clear_and_the_arms_still_within_300_ms(session) -> None:  # type: ignore[no-untyped-def]
     sim, robot, performer, _, events = session
     _ready(performer)
     _clear(events)
@@ -191,13 +193,14 @@ def test_a_stop_request_halts_within_100_ms_of_robot_time(session) -> None:  # t
     assert report.stopped and not report.completed
     assert 0 < report.played < report.planned
     assert report.stopped_at - stop_at <= STOP_WITHIN
-    late = [e for e in sim.hits.since(stop_at + STOP_WITHIN) if e.kind != "resting"]
+    late = [e for e in sim.hits.since(stop_at) if e.time > stop_at]
     assert not late, late
     assert "stopped" in [e.kind for e in events]
-    # The arms went to the ready pose: both heads well clear above the bars.
-    bars_top = sim.true_instrument_pose()[2, 3]
+    # The arms were held where they were and lifted clear: both heads 10 mm or more from every bar, still.
     for side in SIDES:
-        assert sim.true_beater_head(side)[2] > bars_top + 0.04
+        assert bar_clearance(sim, performer.instrument, sim.true_beater_head(side)) >= CLEAR_MM / 1000
+    names = [n for side in SIDES for n in arm_joint_names(side)]
+    assert np.max(np.abs(sim.true_joint_velocities(names))) < STILL_RAD_S
     # And a stop request from another thread uses the same path.
     performer.request_stop()
     stopped = performer.play(TUNE, 120)

@@ -1,5 +1,5 @@
 """The robot shows the way as well as telling it: while it asks for the instrument to be slid a long way to
-one side, the arm on that side points there (core/nao_model.py's POINT_POSE) and comes back to the ready pose
+one side, the arm on that side points there (core/nao_model.py's POINT_POSE) and comes back to where it was
 when the sentence has been said.
 
 Only from the ready pose (never from a hover over the bars, never with the head searching), only for a
@@ -16,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nao_guide.core.nao_model import POINT_POSE, READY_POSE, Side, arm_joint_names, mirrored_pose
+from nao_guide.core.nao_model import POINT_POSE, Side, arm_joint_names, mirrored_pose
 from nao_guide.core.placement import Advice, AdviceKind
 from nao_guide.guide.events import GuideEvent, Pointed
+from nao_guide.performer.motion import at_ready
 from nao_guide.robot.base import Robot
 
 SIDE_OF = {AdviceKind.LEFT: Side.LEFT, AdviceKind.RIGHT: Side.RIGHT}
@@ -38,9 +39,6 @@ class PointingConfig:
     settle_seconds: float = 0.1
     """Counted after the motion's end: the motors start a command some tens of milliseconds after it is sent
     (more over Wi-Fi), before the robot has measured how long."""
-    ready_tolerance: float = 0.1
-    """Radians: an arm this close to the ready pose on every joint is at it (a robot's own ready pose is a
-    few hundredths off the nominal one: its joint offsets); it comes back to exactly where it was."""
 
 
 DEFAULT_POINTING = PointingConfig()
@@ -61,8 +59,8 @@ def side_pose(pose: dict[str, float], side: Side) -> np.ndarray:
 
 
 class Pointing:
-    """Points an arm for a Guide (telling the UI: Pointed); `until` is when the arm is back at the ready
-    pose."""
+    """Points an arm for a Guide (telling the UI: Pointed); `until` is when the arm is back where it
+    was."""
 
     def __init__(self, robot: Robot, emit: Callable[[GuideEvent], None],
                  config: PointingConfig = DEFAULT_POINTING) -> None:
@@ -75,11 +73,11 @@ class Pointing:
         return now < self.until
 
     def show(self, advice: Advice, speech_seconds: float) -> Side | None:
-        """Point with the arm `advice` calls for while it is said (`speech_seconds`), then back to the ready
-        pose; nothing when no arm should move. Returns the arm that moved."""
+        """Point with the arm `advice` calls for while it is said (`speech_seconds`), then back to where
+        it was; nothing when no arm should move. Returns the arm that moved."""
         side = pointing_side(advice, self.config)
         now = self.robot.time()
-        if side is None or self.moving(now) or not self._at_ready(side):
+        if side is None or self.moving(now) or not at_ready(self.robot, side):
             return None
         c = self.config
         names = arm_joint_names(side)
@@ -90,11 +88,6 @@ class Pointing:
         self.until = end + c.settle_seconds
         self._emit(Pointed(now, side))
         return side
-
-    def _at_ready(self, side: Side) -> bool:
-        names = arm_joint_names(side)
-        return bool(np.all(np.abs(self.robot.commanded_positions(names) - side_pose(READY_POSE, side))
-                           <= self.config.ready_tolerance))
 
 
 __all__ = ["DEFAULT_POINTING", "Pointing", "PointingConfig", "pointing_side", "side_pose"]

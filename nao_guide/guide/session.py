@@ -39,6 +39,7 @@ from nao_guide.guide.pacing import DEFAULT_GUIDE, GuideConfig, Pacing
 from nao_guide.guide.pointing import Pointing
 from nao_guide.guide.preview import head_marks, placement_preview, target_px
 from nao_guide.performer import Ear, PerformanceReport, PerformanceStopped, Performer, wait_polling
+from nao_guide.performer.motion import at_ready
 from nao_guide.prompts import render
 from nao_guide.robot.base import CameraImage, Robot
 from nao_guide.speech import Speaker
@@ -203,17 +204,17 @@ class Guide:
         return self.result
 
     def halt(self) -> None:
-        """After a stop request: freeze the arms where they are, then lift the beaters clear.
+        """After a stop request: the arms held where they are and lifted clear of the bars, then still (the
+        next session's placement takes them to the ready pose).
 
         run() calls it when a stop request ends the session; a caller driving the stages itself (the app's
         play loop) calls it after catching GuideStopped."""
-        self.robot.stop()
         self.result.stopped = True
         self.result.stop_requested_at = self._stop_requested_at
-        if math.isnan(self.result.arms_safe_at):  # (the performer froze them already if it was playing)
+        if math.isnan(self.result.arms_safe_at):  # (the performer did it already if it was playing)
+            self.performer.motion.stop_clear()
             self.result.arms_safe_at = self._now()
         self.result.reason = self.result.reason or "stopped"
-        self.performer.safe_pose()
         self._speak("stopped", render(self.lang, "stopped"))
 
     # --- placement ---------------------------------------------------------------------------------------
@@ -221,6 +222,8 @@ class Guide:
         """Ask for the instrument and guide it into the region, one instruction at a time. True once it is in
         a good position and the visitor has touched the head (or pressed continue)."""
         self._set_stage(Stage.PLACEMENT)
+        if not all(at_ready(self.robot, side) for side in SIDES):  # where a stop left them
+            self._wait_until(self.performer.motion.start_to_ready())
         cfg = self.config
         self.advisor.reset()
         self.looking.eyes("searching")

@@ -22,6 +22,25 @@ HEAD_STRAIGHT = 1e-3
 """Head yaw (rad) within which the head counts as looking straight ahead."""
 HEAD_VIA = 0.7
 """A head move passes its approach key (approach.py) at this share of its duration."""
+READY_TOLERANCE = 0.1
+"""Radians: an arm this close to the ready pose on every joint is at it (a robot's own ready pose is a few
+hundredths off the nominal one: its joint offsets)."""
+STOP_LIFT = 0.15
+"""After the stop key an arm away from the ready pose is raised by this much shoulder pitch (rad): 2-3 cm
+at the beater head, clear of the bars from wherever a strike left it ..."""
+STOP_LIFT_SECONDS = 0.06
+"""... this fast (a third of the joint's top speed), ..."""
+STOP_HOLD_SECONDS = 0.01
+"""... after its command was first set to where it is (a strike's command lies below the bar, and the
+servo would go on there)."""
+
+
+def at_ready(robot: Robot, side: Side, tolerance: float = READY_TOLERANCE) -> bool:
+    """Whether one arm is commanded to (about) the ready pose."""
+    ready = nm.mirrored_pose(nm.READY_POSE)
+    names = arm_joint_names(side)
+    return bool(np.all(np.abs(robot.commanded_positions(names) - np.array([ready[n] for n in names]))
+                       <= tolerance))
 
 
 class Motion:
@@ -131,14 +150,47 @@ class Motion:
             last = now
         self.learn_sag([side for side in nm.SIDES if set(arm_joint_names(side)) <= set(names)], settled=True)
 
-    def safe_pose(self) -> None:
-        """Both beaters lifted clear of the instrument (the ready pose); no stop checks (used after a stop)."""
+    def stop_clear(self) -> None:
+        """The stop key: every move stopped, each arm away from the ready pose held where it is and raised
+        clear of the bars, waited for until the encoders are still, without stop checks (it is the answer to
+        one). The arms then stay still; the next placement takes them to the ready pose."""
+        self.robot.stop()
+        end = self.robot.time()
+        moved: list[str] = []
+        for side in nm.SIDES:
+            if at_ready(self.robot, side):
+                continue
+            names = arm_joint_names(side)
+            here = self.robot.joint_positions(names)
+            lifted = here - STOP_LIFT * (np.array(names) == side.prefix + "ShoulderPitch")
+            times = np.array([STOP_HOLD_SECONDS, STOP_HOLD_SECONDS + STOP_LIFT_SECONDS])
+            end = max(end, self.robot.start_trajectory(names, times, np.array([here, lifted])))
+            moved.extend(names)
+        self.robot.wait_until(end)
+        deadline, last = end + self.config.settle_max, self.robot.joint_positions(moved)
+        while moved and self.robot.time() < deadline:  # until the encoders say the arms are still
+            self.robot.wait_until(self.robot.time() + self.poll)
+            now = self.robot.joint_positions(moved)
+            if float(np.max(np.abs(now - last))) < self.config.settle_rate:
+                return
+            last = now
+
+    def _to_ready(self) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+        """Both arms' joints, their key time and the ready pose: a calm move at the performer's move speed."""
         pose = nm.mirrored_pose(nm.READY_POSE)
         names = tuple(pose)
         goal = np.array(list(pose.values()))
         start = self.robot.joint_positions(names)
         duration = max(0.3, nm.min_duration(names, start, goal) / self.config.move_speed)
-        self.robot.follow_trajectory(names, np.array([duration]), goal[None, :])
+        return names, np.array([duration]), goal[None, :]
+
+    def safe_pose(self) -> None:
+        """Both beaters lifted clear of the instrument (the ready pose); no stop checks."""
+        self.robot.follow_trajectory(*self._to_ready())
+
+    def start_to_ready(self) -> float:
+        """Begin the move to the ready pose without waiting (the caller waits, hearing stop requests); its end."""
+        return self.robot.start_trajectory(*self._to_ready())
 
     def travel(self, goals: Mapping[Side, np.ndarray], heads: Mapping[Side, Head], speed: float, minimum: float,
                bars: Sequence[BarSurface], normal: np.ndarray, head_yaw: float | None = None) -> list[str]:

@@ -102,7 +102,7 @@ class Performer:
         self.on_heads = on_heads
         """Called with every beater-head look (the frame and what was found): a live preview of the aim check."""
         self.motion = Motion(robot, config, self._check_stop)
-        self.eyes = Eyes(robot, detector, config)
+        self.eyes = Eyes(robot, detector, config, self.motion.wait_until)
         self.lookout = Lookout(robot, detector, config.moved)
         self.move_watch: MoveWatch | None = None
         """What decides whether the instrument moved, from the looks since playing (re)started."""
@@ -138,7 +138,7 @@ class Performer:
 
     # --- stopping ------------------------------------------------------------------------------------
     def request_stop(self) -> None:
-        """Stop as soon as possible (any thread): arms frozen, then lifted to the ready pose."""
+        """Stop as soon as possible (any thread): the arms held where they are and lifted clear, then still."""
         self._stop.set()
 
     def clear_stop(self) -> None:
@@ -155,17 +155,15 @@ class Performer:
             raise PerformanceStopped()
 
     def safe_pose(self) -> None:
-        """Both beaters lifted clear of the instrument (the ready pose); no stop checks (used after a stop)."""
+        """Both beaters lifted clear of the instrument (the ready pose); no stop checks."""
         self.motion.safe_pose()
 
     def _halt(self, report: PerformanceReport | None) -> None:
-        self.robot.stop()
+        self.motion.stop_clear()  # held where they are and lifted clear, then still
         if report is not None:
-            report.stopped = True
-            report.stop_requested_at = self._stop_requested_at
+            report.stopped, report.stop_requested_at = True, self._stop_requested_at
             report.stopped_at = self.robot.time()
         self._tell(Stopped(self.robot.time(), "stopped"))
-        self.safe_pose()
 
     # --- perceiving ------------------------------------------------------------------------------------
     def perceive(self) -> Perception:

@@ -20,13 +20,21 @@ HeadsSeen = Callable[[CameraImage, dict[Side, HeadSighting]], None]
 class Eyes:
     """Looks through the robot's camera for the performer."""
 
-    def __init__(self, robot: Robot, detector: InstrumentDetector, config: PlayConfig) -> None:
+    def __init__(self, robot: Robot, detector: InstrumentDetector, config: PlayConfig,
+                 wait_until: Callable[[float], None] | None = None) -> None:
         self.robot = robot
         self.calibration = detector.calibration
         self.config = config
+        self.wait_until = wait_until
+        """Lets robot time pass while a frame comes, hearing stop requests (None: the frame is waited for)."""
 
     def look(self) -> CameraImage:
-        return self.robot.camera_image()
+        """The next frame. Over Wi-Fi one takes a few hundred milliseconds to come: the stop key is heard
+        meanwhile, not after it."""
+        pending = self.robot.request_image()
+        while self.wait_until is not None and not pending.ready():
+            self.wait_until(self.robot.time() + self.config.poll)
+        return pending.take()
 
     def heads(self, image: CameraImage, expected: Mapping[Side, np.ndarray], others: Mapping[Side, np.ndarray],
               search_radius: float, on_heads: HeadsSeen | None = None, method: BeaterMethod | None = None
