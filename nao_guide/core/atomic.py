@@ -1,6 +1,7 @@
 """Writing files so that nothing is lost: a temporary file beside the target, flushed to disk, then renamed
 over it. A reader never sees half a file, a failed write leaves the old one in place and no temporary file
-behind. This is the one way the project writes a file; each caller is one call:
+behind (a killed one leaves its temporary file, hidden, until the next write of that file an hour later or
+more). This is the one way the project writes a file; each caller is one call:
 
 - `write_text_atomic` / `write_bytes_atomic` for what is already in memory;
 - `write_atomic` for a writer that fills a binary file object (MIDI, WAV, `numpy.savez`);
@@ -11,8 +12,10 @@ The file gets the permissions an ordinary `open(path, "w")` would give it (not `
 
 from __future__ import annotations
 
+import glob
 import os
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
@@ -31,10 +34,27 @@ def _umask() -> int:
 _FILE_MODE = ORDINARY_MODE & ~_umask()
 
 
+STALE_SECONDS = 3600.0
+"""A temporary file of `path`'s this old is what a killed write left behind (a write takes milliseconds):
+the next write of `path` removes it."""
+
+
+def _sweep(path: Path) -> None:
+    """Remove the temporary files earlier writes of `path` left when their process was killed mid-write."""
+    now = time.time()
+    for old in path.parent.glob(f".{glob.escape(path.name)}.*"):
+        try:
+            if ".tmp" in old.name and old.is_file() and now - old.stat().st_mtime > STALE_SECONDS:
+                old.unlink()
+        except OSError:
+            pass  # gone already, or not ours to remove: the write itself goes on
+
+
 def _temp_path(path: Path, suffix: str) -> Path:
     """A new, empty, hidden temporary file beside `path` (same folder, so the rename is atomic) with ordinary
-    permissions; the caller removes it if anything fails."""
+    permissions; the caller removes it if anything fails. Stale ones of a killed write are swept first."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    _sweep(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
     os.close(fd)
     os.chmod(tmp, _FILE_MODE)
