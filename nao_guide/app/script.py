@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from textual.app import App
 
+from nao_guide.core.tomlfile import FileProblem, read_text_file
 from nao_guide.screens.base import FlowScreen
 
 if TYPE_CHECKING:
@@ -105,15 +106,17 @@ async def drive(pilot: Any, steps: list[tuple[int, str, str]], log: Callable[[st
     return failures
 
 
+def load_script(path: Path) -> list[tuple[int, str, str]]:
+    """The steps of a script file: FileProblem if it cannot be read as UTF-8 text, ScriptProblem for a bad step."""
+    return parse_script(read_text_file(path), str(path))
+
+
 def run_script(app: NaoGuideApp, script: Path, size: tuple[int, int] = (100, 30),
                log: Callable[[str], None] = print) -> int:
     """Run the app headless, driven by a script file; 0 if every `expect` held, 1 if not, 2 for a bad script."""
     try:
-        steps = parse_script(script.read_text(encoding="utf-8"), str(script))
-    except OSError as exc:
-        log(f"nao-guide: cannot read the script {script}: {exc.strerror}")
-        return 2
-    except ScriptProblem as exc:
+        steps = load_script(script)
+    except (FileProblem, ScriptProblem) as exc:
         log(f"nao-guide: {exc}")
         return 2
     failures: list[str] = []

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 BENCHMARK_MODULES: tuple[str, ...] = ("nao_guide.commands.bench", "nao_guide.commands.naoqi",
                                       "nao_guide.commands.bench_vision", "nao_guide.commands.bench_moved",
                                       "nao_guide.commands.bench_search", "nao_guide.commands.bench_stop",
-                                      "nao_guide.commands.bench_kill",
+                                      "nao_guide.commands.bench_kill", "nao_guide.commands.bench_fuzz",
                                       "nao_guide.commands.play")
 """Modules with `register_bench(bench_subparsers)`; add a line here for a new benchmark."""
 

@@ -14,10 +14,27 @@ class FileProblem(ValueError):
 
     def __init__(self, path: Path | str, message: str, line: int | None = None, fix: str = "") -> None:
         self.path = Path(path)
+        self.message = message
         self.line = line
         self.fix = fix
         where = f"{self.path}:{line}" if line else f"{self.path}"
         super().__init__(f"{where}: {message}" + (f" -- {fix}" if fix else ""))
+
+
+def read_text_file(path: Path | str) -> str:
+    """A file a person wrote, as UTF-8 text; a FileProblem says why it cannot be read, or on which line a
+    byte is not UTF-8 (a file saved in another encoding, or damaged)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise FileProblem(path, f"cannot read the file ({exc.strerror})", fix="check the path") from exc
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise FileProblem(path, f"this is not UTF-8 text (byte {exc.start + 1})", line,
+                          "save it as UTF-8 plain text") from exc
 
 
 def _line_of(text: str, table: str, key: str) -> int | None:
@@ -57,11 +74,7 @@ class TomlDoc:
 
     def __init__(self, path: Path | str, text: str | None = None) -> None:
         self.path = Path(path)
-        try:
-            self.text = self.path.read_text(encoding="utf-8") if text is None else text
-        except OSError as exc:
-            raise FileProblem(self.path, f"cannot read the file ({exc.strerror})",
-                              fix="check the path") from exc
+        self.text = read_text_file(self.path) if text is None else text
         try:
             self.data = tomllib.loads(self.text)
         except tomllib.TOMLDecodeError as exc:

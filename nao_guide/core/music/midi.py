@@ -20,6 +20,7 @@ from fractions import Fraction
 from pathlib import Path
 
 import mido
+from mido.midifiles.meta import KeySignatureError
 
 from nao_guide.core.atomic import write_atomic
 from nao_guide.core.instrument import Instrument, load_instrument
@@ -211,7 +212,7 @@ def import_midi(path: Path | str, instrument: Instrument | None = None, *, title
     instrument = instrument or load_instrument()
     try:
         midi = mido.MidiFile(str(path))
-    except (OSError, EOFError, ValueError, KeyError, IndexError) as exc:
+    except (OSError, EOFError, ValueError, KeyError, IndexError, KeySignatureError) as exc:
         raise MidiProblem(path, f"cannot read it as a MIDI file ({exc})", fix="give a .mid file") from exc
     if midi.type == 2:
         raise MidiProblem(path, "a type 2 MIDI file (independent sequences) cannot be read as one tune",

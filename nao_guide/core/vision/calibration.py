@@ -18,7 +18,8 @@ import numpy as np
 from nao_guide.core import nao_model as nm
 from nao_guide.core.atomic import write_atomic_via_path
 from nao_guide.core.camera import CameraModel
-from nao_guide.core.tomlfile import FileProblem
+from nao_guide.core.tomlfile import FileProblem, read_text_file
+from nao_guide.core.vision.calibration_yaml import read_calibration_yaml
 
 MATCH_TOLERANCE = 0.01
 """Two calibrations agree when their focal lengths and principal points differ by less than this fraction."""
@@ -216,10 +217,35 @@ def save_calibration(calibration: Calibration, path: Path | str, views: int | No
 
 
 def load_calibration(path: Path | str) -> Calibration:
-    """Read a FileStorage YAML (or XML/JSON) calibration; a bad file raises FileProblem saying what to fix."""
+    """Read a FileStorage YAML (or XML/JSON) calibration; a bad file raises FileProblem saying what to fix.
+    YAML is read by calibration_yaml.py (OpenCV's YAML reader is not safe on a damaged file), XML and JSON
+    by OpenCV."""
     path = Path(path)
     if not path.is_file():
         raise FileProblem(path, "no such calibration file", fix="give the file `nao-guide calibrate -o FILE` wrote")
+    fields = _opencv_fields(path) if path.suffix.lower() in (".xml", ".json") else \
+        read_calibration_yaml(read_text_file(path), path)
+    K, d = fields.get("camera_matrix"), fields.get("distortion_coefficients")
+    if not isinstance(K, np.ndarray) or K.shape != (3, 3):
+        raise FileProblem(path, "'camera_matrix' is missing or not 3x3", fix="add camera_matrix as a 3x3 opencv-matrix")
+    if not isinstance(d, np.ndarray) or d.size not in (4, 5, 8, 12, 14):
+        raise FileProblem(path, "'distortion_coefficients' is missing or has the wrong length",
+                          fix="add distortion_coefficients as 5 numbers (k1 k2 p1 p2 k3)")
+    w, h = fields.get("image_width"), fields.get("image_height")
+    if not isinstance(w, float) or not isinstance(h, float):
+        raise FileProblem(path, "'image_width' / 'image_height' are missing or not numbers",
+                          fix="add the image size the camera was calibrated at (640 and 480)")
+    try:
+        _check_intrinsics(K, int(w), int(h))
+    except ValueError as exc:
+        raise FileProblem(path, str(exc), fix="calibrate again with `nao-guide calibrate`") from exc
+    name, rms = fields.get("name"), fields.get("rms_px")
+    return Calibration(K.astype(np.float64), d.ravel()[:5].astype(np.float64), int(w), int(h),
+                       str(name) if name not in (None, "") else path.name, rms if isinstance(rms, float) else None)
+
+
+def _opencv_fields(path: Path) -> dict[str, float | str | np.ndarray]:
+    """The calibration's fields as OpenCV's FileStorage reads them (XML, JSON)."""
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     except (cv2.error, SystemError) as exc:  # OpenCV's parser reports bad syntax as either
@@ -229,27 +255,17 @@ def load_calibration(path: Path | str) -> Calibration:
     try:
         if not fs.isOpened():
             raise FileProblem(path, "not an OpenCV FileStorage file", fix="write it with `nao-guide calibrate`")
-        K = fs.getNode("camera_matrix").mat()
-        d = fs.getNode("distortion_coefficients").mat()
-        w_node, h_node = fs.getNode("image_width"), fs.getNode("image_height")
-        name_node, rms_node = fs.getNode("name"), fs.getNode("rms_px")
-        if K is None or K.shape != (3, 3):
-            raise FileProblem(path, "'camera_matrix' is missing or not 3x3",
-                              fix="add camera_matrix as a 3x3 opencv-matrix")
-        if d is None or d.size not in (4, 5, 8, 12, 14):
-            raise FileProblem(path, "'distortion_coefficients' is missing or has the wrong length",
-                              fix="add distortion_coefficients as 5 numbers (k1 k2 p1 p2 k3)")
-        if w_node.empty() or h_node.empty():
-            raise FileProblem(path, "'image_width' / 'image_height' are missing",
-                              fix="add the image size the camera was calibrated at (640 and 480)")
-        w, h = int(w_node.real()), int(h_node.real())
-        try:
-            _check_intrinsics(K, w, h)
-        except ValueError as exc:
-            raise FileProblem(path, str(exc), fix="calibrate again with `nao-guide calibrate`") from exc
-        name = name_node.string() if not name_node.empty() else path.name
-        rms = None if rms_node.empty() else float(rms_node.real())
-        return Calibration(K.astype(np.float64), d.ravel()[:5].astype(np.float64), w, h, name or path.name, rms)
+        out: dict[str, float | str | np.ndarray] = {}
+        for key in ("camera_matrix", "distortion_coefficients"):
+            m = fs.getNode(key).mat()
+            if m is not None:
+                out[key] = np.asarray(m, np.float64)
+        for key in ("image_width", "image_height", "rms_px"):
+            if not fs.getNode(key).empty():
+                out[key] = float(fs.getNode(key).real())
+        if not fs.getNode("name").empty():
+            out["name"] = fs.getNode("name").string()
+        return out
     finally:
         fs.release()
 

@@ -44,7 +44,7 @@ import numpy as np
 from nao_guide.core.atomic import write_bytes_atomic, write_text_atomic
 from nao_guide.core.instrument import Instrument, load_instrument
 from nao_guide.core.stance import Tilt
-from nao_guide.core.tomlfile import FileProblem
+from nao_guide.core.tomlfile import FileProblem, read_text_file
 from nao_guide.core.vision import plane
 from nao_guide.core.vision.calibration import Calibration
 from nao_guide.core.vision.keyframe_pose import TakenFrom, parse_taken_from
@@ -228,7 +228,10 @@ def _parse(folder: Path) -> tuple[KeyFrameSet | None, list[Problem], str]:
     if not index.is_file():
         return None, [Problem(index, "missing", f"a key-frame set needs {INDEX_FILE} beside its images: capture "
                               f"with `nao-guide keyframes capture` or mark images with `keyframes annotate`")], ""
-    text = index.read_text(encoding="utf-8")
+    try:
+        text = read_text_file(index)
+    except FileProblem as exc:
+        return None, [Problem(index, exc.message, exc.fix, exc.line)], ""
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
