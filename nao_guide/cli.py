@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "nao_guide.commands.calibrate",
     "nao_guide.commands.play",
     "nao_guide.commands.demo",
+    "nao_guide.commands.soak",
 )
 """Each module has `register(subparsers)`; add a line here for a new one."""
 

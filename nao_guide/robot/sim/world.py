@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import heapq
 import math
+import weakref
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -72,10 +73,20 @@ class Performance:
     speech: list[tuple[float, str]] = field(default_factory=list)
 
 
+_WORLDS: weakref.WeakSet[Simulation] = weakref.WeakSet()
+"""Every world not yet freed (a long run checks that visits do not leave theirs behind)."""
+
+
+def live_worlds() -> int:
+    """How many worlds (MuJoCo models, data and renderers) are still alive in this process."""
+    return len(_WORLDS)
+
+
 class Simulation:
     """A NAO at a table with a metallophone, built from a scenario."""
 
     def __init__(self, scenario: Scenario | None = None, instrument: Instrument | None = None) -> None:
+        _WORLDS.add(self)
         self.scenario = scenario or default_scenario()
         if instrument is None:
             instrument = load_instrument(self.scenario.instrument.file)
@@ -458,4 +469,4 @@ class Simulation:
             self._renderer = None
 
 
-__all__ = ["HitEvent", "Simulation", "mirrored_pose"]
+__all__ = ["HitEvent", "Simulation", "live_worlds", "mirrored_pose"]
