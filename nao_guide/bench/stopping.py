@@ -120,16 +120,17 @@ def _presses_in_world(index: int, seed: int, presses: int, knowledge: Knowledge,
         start = sim.time
         performer.play(song, TEMPO, slower=True)
         length = sim.time - start
-        for _ in range(presses):
+        while len(out) < presses:
             performer.clear_stop()
             begin = sim.time
             watch = StopWatch(sim, knowledge.instrument, begin + float(rng.uniform(0.05, 0.95)) * length)
             sim.at(watch.pressed_at, performer.request_stop)
             watch.start()
             report = performer.play(song, TEMPO, slower=True)
-            if not report.stopped:
-                raise RuntimeError(f"world {index}: the song ended before the press ({watch.pressed_at - begin:.1f} s)")
             sim.advance_to(watch.pressed_at + WATCH_S + SAMPLE_S)
+            if not report.stopped:  # this play was shorter than the one measured (no re-servo): again, earlier
+                length = min(length, watch.pressed_at - begin)
+                continue
             out.append(Press(index, round(watch.pressed_at - begin, 3), watch.safe_after(), watch.strikes_after(),
                              round(watch.lowest_mm, 1)))
             p = out[-1]

@@ -41,7 +41,10 @@ def parse_taken_from(node: dict[str, object]) -> tuple[TakenFrom, str]:
     T = None
     pose = node.get("camera_pose")
     if pose is not None:
-        T = np.array(pose, np.float64)
+        try:
+            T = np.array(pose, np.float64)
+        except (ValueError, TypeError):  # rows of different lengths, or words among the numbers
+            return TakenFrom(), "'camera_pose' must be a 4x4 matrix of numbers"
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             return TakenFrom(), "'camera_pose' must be a 4x4 matrix"
     tilt = None
