@@ -163,3 +163,16 @@ def test_a_table_of_the_wrong_height_is_said_so_wherever_it_stands(off: float, h
     assert advice.amount >= 1.0  # centimetres, rounded as people measure
     inside = ACCEPTED.nominal_height + (1 if high else -1) * 0.9 * ACCEPTED.height_tolerance
     assert Advisor().advise(instrument_pose(ACCEPTED.nominal_x, 0.0, inside, 0.0)).kind is AdviceKind.GOOD
+
+
+def test_a_long_way_toward_the_robot_is_asked_fifteen_centimetres_at_a_time() -> None:
+    """25 cm too far (after a move the wrong way): asked 15 closer, it lands where it is seen, and the rest
+    is asked next; a move away from the robot is asked whole."""
+    far = instrument_pose(ACCEPTED.nominal_x + 0.25, 0.0, ACCEPTED.nominal_height, 0.0)
+    first = advise(far)
+    assert first.kind is AdviceKind.CLOSER and first.amount == DEFAULT_ADVICE.closer_at_most_cm == 15.0
+    dx = first.motion()[0]
+    after = instrument_pose(ACCEPTED.nominal_x + 0.25 + dx, 0.0, ACCEPTED.nominal_height, 0.0)
+    assert advise(after) == Advice(AdviceKind.CLOSER, 10.0)
+    near = instrument_pose(ACCEPTED.nominal_x - 0.25, 0.0, ACCEPTED.nominal_height, 0.0)
+    assert advise(near) == Advice(AdviceKind.FARTHER, 25.0)

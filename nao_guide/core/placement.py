@@ -212,6 +212,12 @@ class AdviceConfig:
     """... moves in whole centimetres up to `whole_cm_below`, in steps of this beyond..."""
     whole_cm_below: float = 20.0
     """... (a step rounds by up to half of itself: on top of the visitor's own error, more to put right)."""
+    closer_at_most_cm: float = 15.0
+    """A move toward the robot asks for at most this much at a time: asked for more, the visitor's own error
+    (a fifth of the amount) can slide it past the region, under the robot's chin and out of every view
+    (demo visit 21: twenty-five centimetres asked after a move the wrong way, lost, 20 s to find it again);
+    asked for this much, it lands in view and the rest is one short instruction, which a move that long
+    needed anyway."""
     combine: bool = True
     """While another axis is outside the region too, say its move in the same sentence (`Advice.also`): a
     visitor's first put-down is off on two or three axes, one at a time took five to eleven instructions..."""
@@ -316,7 +322,10 @@ class Advisor:
         c = self.config
         if axis == "x":
             kind = AdviceKind.CLOSER if error > 0 else AdviceKind.FARTHER
-            return Advice(kind, _round_cm(error, c.coarse_step_cm, c.whole_cm_below), rough, by_colours)
+            amount = _round_cm(error, c.coarse_step_cm, c.whole_cm_below)
+            if kind is AdviceKind.CLOSER:
+                amount = min(amount, c.closer_at_most_cm)
+            return Advice(kind, amount, rough, by_colours)
         if axis == "y":
             kind = AdviceKind.RIGHT if error > 0 else AdviceKind.LEFT
             return Advice(kind, _round_cm(error, c.coarse_step_cm, c.whole_cm_below), rough, by_colours)
