@@ -12,10 +12,13 @@ from typing import Any
 class FileProblem(ValueError):
     """Something in a file a person edits is wrong; the message says where and what to do."""
 
-    def __init__(self, path: Path | str, message: str, line: int | None = None, fix: str = "") -> None:
+    def __init__(self, path: Path | str, message: str, line: int | None = None, fix: str = "",
+                 column: int | None = None) -> None:
         self.path = Path(path)
         self.message = message
         self.line = line
+        self.column = column
+        """Where on the line, when it is known."""
         self.fix = fix
         where = f"{self.path}:{line}" if line else f"{self.path}"
         super().__init__(f"{where}: {message}" + (f" -- {fix}" if fix else ""))
@@ -32,9 +35,8 @@ def read_text_file(path: Path | str) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise FileProblem(path, f"this is not UTF-8 text (byte {exc.start + 1})", line,
-                          "save it as UTF-8 plain text") from exc
+        line, column = data[: exc.start].count(b"\n") + 1, exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise FileProblem(path, "this is not UTF-8 text", line, "save it as UTF-8 plain text", column) from exc
 
 
 def _line_of(text: str, table: str, key: str) -> int | None:

@@ -55,6 +55,7 @@ from nao_guide.core.music.song import (
     bar_of_pitch,
     format_beats,
 )
+from nao_guide.core.tomlfile import FileProblem, read_text_file
 
 
 @dataclass
@@ -357,16 +358,10 @@ def read_song(path: Path | str, instrument: Instrument | None = None) -> Song:
     """Read a song file (UTF-8)."""
     path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise SongProblem(path, f"cannot read the song ({exc.strerror})", fix="check the file name") from exc
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise SongProblem(path, "this is not UTF-8 text", line, column,
-                          "save the song as UTF-8 plain text (.abc)") from exc
+        text = read_text_file(path)
+    except FileProblem as exc:
+        fix = "save the song as UTF-8 plain text (.abc)" if exc.line else "check the file name"
+        raise SongProblem(path, exc.message, exc.line, exc.column, fix) from exc
     return parse_song(text, path, instrument)
 
 

@@ -42,7 +42,7 @@ class SongProblem(FileProblem):
         self.more = more
         self.missing_bar = missing_bar
         """The song is fine but asks for a note this instrument has no bar for (it fits another one)."""
-        super().__init__(path, message, line, fix)
+        super().__init__(path, message, line, fix, column)
         where = f"{self.path}:{line}:{column}" if line and column else (f"{self.path}:{line}" if line else
                                                                           f"{self.path}")
         text = f"{where}: {message}" + (f" -- {fix}" if fix else "")
