@@ -34,6 +34,7 @@ def test_a_steady_day_passes_and_a_leaky_or_slowing_one_does_not() -> None:
 
 def test_the_counters_read_this_process_and_a_closed_world_is_not_counted_alive() -> None:
     assert resident_mb() > 10 and open_files() > 2
+    gc.collect()  # (worlds other tests left unreachable are not alive)
     before = live_worlds()
     sim = Simulation(default_scenario("twin"))
     assert live_worlds() == before + 1
