@@ -91,7 +91,12 @@ class StopWatch:
         return max(0.0, self.samples[k][0] - self.pressed_at)
 
     def strikes_after(self) -> int:
-        return sum(1 for hit in self.sim.hits.since(self.pressed_at) if hit.time > self.pressed_at)
+        return len(self.contacts_after())
+
+    def contacts_after(self) -> list[tuple[float, str, int | None]]:
+        """(ms after the press, kind, bar) of every stroke that began after the press."""
+        return [(round((hit.time - self.pressed_at) * 1000.0, 1), hit.kind, hit.bar)
+                for hit in self.sim.hits.since(self.pressed_at) if hit.time > self.pressed_at]
 
 
 @dataclass(frozen=True)
@@ -102,6 +107,9 @@ class Press:
     safe_s: float
     strikes_after: int
     lowest_mm: float
+    contacts: tuple[tuple[float, str, int | None], ...] = ()
+    """(ms after the press, kind, bar) of each of them: one in flight when the key was pressed touches
+    within the motors' delay."""
 
 
 def _presses_in_world(index: int, seed: int, presses: int, knowledge: Knowledge, rng: np.random.Generator,
@@ -132,7 +140,7 @@ def _presses_in_world(index: int, seed: int, presses: int, knowledge: Knowledge,
                 length = min(length, watch.pressed_at - begin)
                 continue
             out.append(Press(index, round(watch.pressed_at - begin, 3), watch.safe_after(), watch.strikes_after(),
-                             round(watch.lowest_mm, 1)))
+                             round(watch.lowest_mm, 1), tuple(watch.contacts_after())))
             p = out[-1]
             say(f"world {index}, press at {p.at_s:.2f} s: safe after {p.safe_s * 1000:.0f} ms, "
                 f"{p.strikes_after} strikes after, lowest {p.lowest_mm:.1f} mm")
@@ -175,7 +183,8 @@ def summarize(presses: list[Press], seed: int) -> dict[str, Any]:
         "safe_means": f"both beater heads >= {CLEAR_MM:g} mm from every bar and every arm joint < "
                       f"{STILL_RAD_S:g} rad/s (the simulation's truth), from then on",
         "per_press": [{"world": p.world, "at_s": p.at_s, "safe_ms": _ms(p.safe_s) if math.isfinite(p.safe_s) else None,
-                       "strikes_after": p.strikes_after, "lowest_mm": p.lowest_mm} for p in presses],
+                       "strikes_after": p.strikes_after, "lowest_mm": p.lowest_mm,
+                       "contacts_after": [list(c) for c in p.contacts]} for p in presses],
     }
 
 
