@@ -30,7 +30,7 @@ def test_a_calibration_whose_camera_matrix_is_3x2_names_the_file_the_line_and_th
                     "   rows: 3\n   cols: 2\n   dt: d\n   data: [ 500., 0., 320., 0., 500., 240. ]\n"
                     "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
                     "   data: [ 0., 0., 0., 0., 0. ]\n")
-    with pytest.raises(FileProblem, match="bad.yaml.*camera_matrix.*not 3x3.*--"):
+    with pytest.raises(FileProblem, match=r"bad.yaml.*camera_matrix.*not 3x3.*--"):
         load_calibration(path)
     path.write_text(path.read_text().replace("cols: 2", "cols: 3"))  # 3x3 with six numbers
     with pytest.raises(FileProblem, match=r"bad.yaml:9: a 3x3 matrix with 6 numbers"):

@@ -262,7 +262,7 @@ def test_a_file_that_is_not_utf8_names_the_line(tmp_path):
 
 
 def test_a_missing_file_says_so(tmp_path):
-    with pytest.raises(SongProblem, match="cannot read the file.*check the file name"):
+    with pytest.raises(SongProblem, match=r"cannot read the file.*check the file name"):
         read_song(tmp_path / "nope.abc")
 
 
