@@ -130,7 +130,7 @@ class FakeRobot:
         self.stopped_at.append(self.sim.time)
 
     def joint_positions(self, names: Any) -> np.ndarray:
-        return np.zeros(len(names))
+        return self.commanded_positions(names)  # (at rest where it was told to be)
 
     def commanded_positions(self, names: Any) -> np.ndarray:
         """The arms stand at the ready pose, the head at home."""

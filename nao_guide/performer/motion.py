@@ -30,6 +30,9 @@ STOP_LIFT = 0.15
 at the beater head, clear of the bars from wherever a strike left it ..."""
 STOP_LIFT_SECONDS = 0.06
 """... this fast (a third of the joint's top speed), ..."""
+STOP_TRAVELLING = 0.05
+"""Radians: an arm commanded to the ready pose whose encoders are farther than this from it is still on its
+way there (at rest, a loaded shoulder sags about 0.02 below its command)."""
 STOP_HOLD_SECONDS = 0.01
 """... after its command was first set to where it is (a strike's command lies below the bar, and the
 servo would go on there)."""
@@ -152,19 +155,23 @@ class Motion:
 
     def stop_clear(self) -> None:
         """The stop key: every move stopped, each arm away from the ready pose held where it is and raised
-        clear of the bars, waited for until the encoders are still, without stop checks (it is the answer to
-        one). The arms then stay still; the next placement takes them to the ready pose."""
+        clear of the bars (one still on its way to the ready pose only held), waited for until the encoders
+        are still, without stop checks (it is the answer to one). The arms then stay still; the next
+        placement takes them to the ready pose."""
         self.robot.stop()
         end = self.robot.time()
         moved: list[str] = []
         for side in nm.SIDES:
-            if at_ready(self.robot, side):
-                continue
             names = arm_joint_names(side)
             here = self.robot.joint_positions(names)
             lifted = here - STOP_LIFT * (np.array(names) == side.prefix + "ShoulderPitch")
-            times = np.array([STOP_HOLD_SECONDS, STOP_HOLD_SECONDS + STOP_LIFT_SECONDS])
-            end = max(end, self.robot.start_trajectory(names, times, np.array([here, lifted])))
+            keys = np.array([here, lifted])
+            if at_ready(self.robot, side):
+                if float(np.max(np.abs(here - self.robot.commanded_positions(names)))) <= STOP_TRAVELLING:
+                    continue  # resting at the ready pose
+                keys = keys[:1]  # on its way there, above the bars: held where it is
+            times = np.array([STOP_HOLD_SECONDS, STOP_HOLD_SECONDS + STOP_LIFT_SECONDS])[:len(keys)]
+            end = max(end, self.robot.start_trajectory(names, times, keys))
             moved.extend(names)
         self.robot.wait_until(end)
         deadline, last = end + self.config.settle_max, self.robot.joint_positions(moved)
