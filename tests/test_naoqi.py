@@ -19,7 +19,7 @@ from nao_guide.core.placement import ACCEPTED, Advice, AdviceKind
 from nao_guide.core.vision.detector import InstrumentDetector
 from nao_guide.core.vision.keyframes import DEFAULT_SET, load_keyframe_set
 from nao_guide.guide import Guide, Said
-from nao_guide.guide.pointing import DEFAULT_POINTING, Pointing, side_pose
+from nao_guide.guide.pointing import DEFAULT_POINTING, Pointing
 from nao_guide.robot.base import EYE_COLOURS, CameraImage, CameraTimeout, CannotConnect, MotorHot, Robot, RobotError
 from nao_guide.robot.connect import is_simulation, open_robot, robot_session
 from nao_guide.robot.naoqi import names as api
@@ -294,8 +294,8 @@ def test_the_robot_points_the_way_over_libqi(nao, robot):
     before_left, before_right = robot.commanded_positions(left), robot.commanded_positions(right)
     pointing = Pointing(robot, lambda event: None)
     assert pointing.show(Advice(AdviceKind.LEFT, 10.0), 1.0) is nm.Side.LEFT
-    time.sleep(DEFAULT_POINTING.out_seconds + 0.3)
-    assert np.allclose(robot.joint_positions(left), side_pose(nm.POINT_POSE, nm.Side.LEFT), atol=0.05)
+    robot.wait_until(robot.time() + DEFAULT_POINTING.out_seconds + 0.3)
+    assert np.allclose(robot.joint_positions(left), nm.arm_pose(nm.POINT_POSE, nm.Side.LEFT), atol=0.05)
     robot.wait_until(pointing.until)
     assert np.allclose(robot.commanded_positions(left), before_left, atol=1e-3)
     assert np.allclose(robot.commanded_positions(right), before_right, atol=1e-6)

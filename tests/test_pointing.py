@@ -13,10 +13,10 @@ from nao_guide.core.frames import apply
 from nao_guide.core.gaze import DEFAULT_GAZE
 from nao_guide.core.instrument import load_instrument
 from nao_guide.core.kinematics.model import arm_model
-from nao_guide.core.nao_model import POINT_POSE, READY_POSE, SIDES, Side, arm_joint_names
+from nao_guide.core.nao_model import POINT_POSE, READY_POSE, SIDES, Side, arm_joint_names, arm_pose
 from nao_guide.core.placement import ACCEPTED, Advice, AdviceKind
 from nao_guide.guide import GuideEvent, Pointed
-from nao_guide.guide.pointing import DEFAULT_POINTING, Pointing, pointing_side, side_pose
+from nao_guide.guide.pointing import DEFAULT_POINTING, Pointing, pointing_side
 from nao_guide.robot.sim.robot import SimRobot
 from nao_guide.robot.sim.scenario import default_scenario
 from nao_guide.robot.sim.world import Simulation
@@ -43,7 +43,7 @@ def _arm_points(side: Side, q: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("side", SIDES)
 def test_the_pointing_pose_is_within_limits_high_above_the_table_beside_the_instrument_and_out_of_view(
         side: Side) -> None:
-    q = side_pose(POINT_POSE, side)
+    q = arm_pose(POINT_POSE, side)
     assert arm_model(side).within_limits(q)
     points = _arm_points(side, q)
     assert points[:, 2].min() >= ACCEPTED.nominal_height + CLEAR_ABOVE_BARS
@@ -88,7 +88,7 @@ def test_the_arm_points_while_the_words_are_said_comes_back_to_where_it_was_and_
         assert pointing.show(Advice(AdviceKind.RIGHT, 10.0), 3.0) is None  # one gesture at a time
         robot.wait_until(DEFAULT_POINTING.out_seconds + 0.5)
         out = robot.commanded_positions(left)
-        assert np.allclose(out, side_pose(POINT_POSE, Side.LEFT), atol=1e-3)
+        assert np.allclose(out, arm_pose(POINT_POSE, Side.LEFT), atol=1e-3)
         head_above_bars = np.linalg.solve(sim.true_torso_pose(), [*sim.true_beater_head(Side.LEFT), 1.0])[2]
         assert head_above_bars >= ACCEPTED.nominal_height + CLEAR_ABOVE_BARS  # the body, not the model
         robot.wait_until(pointing.until)
@@ -96,7 +96,7 @@ def test_the_arm_points_while_the_words_are_said_comes_back_to_where_it_was_and_
         assert np.allclose(robot.commanded_positions(left), before_left, atol=1e-9)
         assert np.array_equal(robot.commanded_positions(right), before_right)
         # an arm away from the ready pose (over the bars, say) does not point
-        robot.move_joints(right, side_pose(READY_POSE, Side.RIGHT) + np.array([-0.3, 0, 0, 0.4, 0]), 1.0)
+        robot.move_joints(right, arm_pose(READY_POSE, Side.RIGHT) + np.array([-0.3, 0, 0, 0.4, 0]), 1.0)
         assert pointing.show(Advice(AdviceKind.RIGHT, 10.0), 3.0) is None
     finally:
         robot.close()

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from hypothesis import HealthCheck, given, settings
+from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
 PARSERS = ("abc", "midi", "scenario", "instrument", "keyframes", "calibration", "script")
@@ -143,6 +144,7 @@ def fuzz_parser(name: str, cases: int, seed: int, work: Path) -> Tally:
     read = _readers(work)[name]
     tally = Tally()
 
+    @hypothesis_seed(seed)
     @settings(max_examples=cases, database=None, deadline=None, derandomize=False,
               suppress_health_check=list(HealthCheck), print_blob=False)
     @given(mutated(seeds))
@@ -161,7 +163,6 @@ def fuzz_parser(name: str, cases: int, seed: int, work: Path) -> Tally:
                 tally.kinds.add(kind)
                 tally.crashes.append({"kind": kind, "message": str(exc)[:300], "input": repr(data[:400])})
 
-    one._hypothesis_internal_use_seed = seed  # type: ignore[attr-defined]  # (Hypothesis' own seeding hook)
     one()
     return tally
 

@@ -212,6 +212,12 @@ def mirrored_pose(left: dict[str, float]) -> dict[str, float]:
     return pose
 
 
+def arm_pose(left: dict[str, float], side: Side) -> np.ndarray:
+    """One arm's angles, in `arm_joint_names` order, of a pose given by its left-arm values."""
+    pose = mirrored_pose(left)
+    return np.array([pose[name] for name in arm_joint_names(side)])
+
+
 # --- safety -------------------------------------------------------------------------------------------
 def clamp_angles(names: tuple[str, ...] | list[str], angles: np.ndarray) -> np.ndarray:
     """Every joint command goes through here: angles outside a joint's range are cut to the range."""

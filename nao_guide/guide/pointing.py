@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nao_guide.core.nao_model import POINT_POSE, Side, arm_joint_names, mirrored_pose
+from nao_guide.core.nao_model import POINT_POSE, Side, arm_joint_names, arm_pose
 from nao_guide.core.placement import Advice, AdviceKind
 from nao_guide.guide.events import GuideEvent, Pointed
 from nao_guide.performer.motion import at_ready
@@ -52,12 +52,6 @@ def pointing_side(advice: Advice, config: PointingConfig = DEFAULT_POINTING) -> 
     return None
 
 
-def side_pose(pose: dict[str, float], side: Side) -> np.ndarray:
-    """One arm's angles (arm_joint_names order) of a left-arm pose, mirrored for the right."""
-    both = mirrored_pose(pose)
-    return np.array([both[name] for name in arm_joint_names(side)])
-
-
 class Pointing:
     """Points an arm for a Guide (telling the UI: Pointed); `until` is when the arm is back where it
     was."""
@@ -81,7 +75,7 @@ class Pointing:
             return None
         c = self.config
         names = arm_joint_names(side)
-        back, point = self.robot.commanded_positions(names), side_pose(POINT_POSE, side)
+        back, point = self.robot.commanded_positions(names), arm_pose(POINT_POSE, side)
         hold_end = c.out_seconds + max(c.hold_seconds, speech_seconds - c.out_seconds)
         times = np.array([c.out_seconds, hold_end, hold_end + c.out_seconds])
         end = self.robot.start_trajectory(names, times, np.array([point, point, back]))
@@ -90,4 +84,4 @@ class Pointing:
         return side
 
 
-__all__ = ["DEFAULT_POINTING", "Pointing", "PointingConfig", "pointing_side", "side_pose"]
+__all__ = ["DEFAULT_POINTING", "Pointing", "PointingConfig", "pointing_side"]

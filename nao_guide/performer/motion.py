@@ -40,10 +40,8 @@ servo would go on there)."""
 
 def at_ready(robot: Robot, side: Side, tolerance: float = READY_TOLERANCE) -> bool:
     """Whether one arm is commanded to (about) the ready pose."""
-    ready = nm.mirrored_pose(nm.READY_POSE)
-    names = arm_joint_names(side)
-    return bool(np.all(np.abs(robot.commanded_positions(names) - np.array([ready[n] for n in names]))
-                       <= tolerance))
+    gap = robot.commanded_positions(arm_joint_names(side)) - nm.arm_pose(nm.READY_POSE, side)
+    return bool(np.all(np.abs(gap) <= tolerance))
 
 
 class Motion:
